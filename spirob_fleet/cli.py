@@ -1,0 +1,51 @@
+"""`spirob-fleet …`: the one composition root.
+
+Each subcommand lives in `spirob_fleet/commands/<name>.py` with a `register(subparsers)` that adds
+its parser and sets `func`. Heavy imports (MuJoCo, Zenoh, rerun) happen inside the commands, so
+`spirob-fleet --help` stays fast. A `SpirobError` is printed as a message with its hint, never as a
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from spirob_fleet import __version__
+from spirob_fleet.errors import SpirobError
+
+COMMAND_MODULES: tuple[str, ...] = ("design", "sim", "fleet", "drone", "logs")
+"""Modules under spirob_fleet.commands, in the order `--help` lists them."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog="spirob-fleet",
+        description="Design, simulate, drive and log fleets of SpiRobs (logarithmic-spiral soft arms).",
+    )
+    parser.add_argument("--version", action="version", version=f"spirob-fleet {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name in COMMAND_MODULES:
+        importlib.import_module(f"spirob_fleet.commands.{name}").register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the process exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except SpirobError as exc:
+        print(f"spirob-fleet: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("spirob-fleet: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Subcommands of `spirob-fleet`, one module each, each with `register(subparsers)`."""

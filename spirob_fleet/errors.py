@@ -1,0 +1,88 @@
+"""The error tree of spirob-fleet.
+
+Every error a user can meet derives from `SpirobError`, carries the values that caused it, and
+says how to fix it (`hint`). The CLI prints `str(error)` and exits with `exit_code`; it never shows
+a traceback for a `SpirobError`.
+"""
+
+from __future__ import annotations
+
+
+class SpirobError(Exception):
+    """Base of every spirob-fleet error; `hint` says what the user can do about it."""
+
+    exit_code = 2
+
+    def __init__(self, message: str, *, hint: str | None = None) -> None:
+        self.message = message
+        self.hint = hint
+        super().__init__(message if hint is None else f"{message}\n  hint: {hint}")
+
+
+class ConfigError(SpirobError):
+    """A file or argument given by the user is invalid (device file, mission file, CLI value).
+
+    Example: a device file names an unknown backend; a mission step has a negative timeout.
+    """
+
+
+class DesignError(SpirobError):
+    """The spiral parameters are impossible or disagree with each other.
+
+    Example: b <= 0; a tip wider than the base; L and theta0 both given but inconsistent.
+    """
+
+
+class SceneError(SpirobError):
+    """A simulation scene cannot be built: unknown object kind, negative size, object inside the arm."""
+
+
+class CommandError(SpirobError):
+    """A device refused a command. `code` is a stable machine-readable reason."""
+
+    code = "rejected"
+
+    def __init__(self, message: str, *, device: str | None = None, hint: str | None = None) -> None:
+        self.device = device
+        super().__init__(message, hint=hint)
+
+
+class UnknownDevice(CommandError):
+    """No device of that name is alive in the fleet."""
+
+    code = "unknown_device"
+
+
+class SetpointOutOfRange(CommandError):
+    """A setpoint lies outside the cable's limits."""
+
+    code = "out_of_range"
+
+
+class LifecycleError(CommandError):
+    """The device is not in a state that accepts this command (e.g. commands while inactive)."""
+
+    code = "wrong_state"
+
+
+class ReadOnlyDevice(CommandError):
+    """The device only reports its cables (e.g. the pen-handle micro gripper)."""
+
+    code = "read_only"
+
+
+class DeviceFault(CommandError):
+    """The device is in fault (motor silent, over-temperature, emergency stop)."""
+
+    code = "fault"
+
+
+class DeviceTimeout(SpirobError, TimeoutError):
+    """A device, agent or link did not answer in time."""
+
+
+COMMAND_ERRORS: dict[str, type[CommandError]] = {
+    cls.code: cls for cls in (CommandError, UnknownDevice, SetpointOutOfRange, LifecycleError,
+                              ReadOnlyDevice, DeviceFault)
+}
+"""Command error classes by their `code`, so an error can cross Zenoh and be raised again."""

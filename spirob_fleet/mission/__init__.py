@@ -1,0 +1,1 @@
+"""spirob_fleet.mission"""
