@@ -1,0 +1,311 @@
+"""`dji_can`: the cables driven by DJI GM6020 / M2006 (C610) motors over python-can.
+
+A background thread owns the bus: it decodes feedback frames as they come (1 kHz per motor),
+counts turns, runs each cable's speed/position loop at `loop_hz`, and sends one current command
+frame per frame id (up to 4 motors each). The owner's `poll` only reads the latest state. A motor
+silent for `feedback_timeout_s` puts the device in fault, naming the motor; once every motor
+answers again the fault can be reset.
+
+Cable units: length_m = -direction · r · θ_out from the angle at start-up (0 there; pulling in
+shortens), speed likewise, tension_n = direction · K_t · I / r (the torque the motor applies, so it
+includes friction and spool inertia, as the paper's current-based contact sensing does).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import can
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from spirob_fleet.backends.dji_protocol import (
+    MultiTurnCounter,
+    ProtocolError,
+    bus_conflicts,
+    command_slot,
+    current_to_raw,
+    decode_feedback,
+    encode_command,
+    feedback_id,
+    feedback_raw_to_current,
+    spec_of,
+)
+from spirob_fleet.backends.loops import CableLoop, LoopGains
+from spirob_fleet.cable.group import CableGroupBase
+from spirob_fleet.cable.models import CableMode, CableReading, Lifecycle, SafeAction
+from spirob_fleet.device_config import DeviceConfig
+from spirob_fleet.errors import ConfigError, DeviceFault
+from spirob_fleet.motors import ENCODER_TICKS, MotorSpec
+
+TWO_PI = 2.0 * math.pi
+
+
+class DjiCanOptions(BaseModel):
+    """`backends.dji_can` in a device file."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    interface: str = Field("socketcan", description="any python-can interface name")
+    channel: str = Field("can0", min_length=1)
+    bitrate: int = Field(1_000_000, gt=0, le=1_000_000)
+    feedback_timeout_s: float = Field(0.05, gt=0, le=5, description="a motor silent this long → fault")
+    loop_hz: float = Field(1000.0, ge=50, le=2000, description="control loop and command rate")
+    startup_timeout_s: float = Field(1.0, gt=0, le=30, description="wait for every motor's first frame")
+    speed_bandwidth_hz: float = Field(15.0, gt=0, le=100)
+    position_bandwidth_hz: float = Field(3.0, gt=0, le=30)
+
+
+def parse_options(config: DeviceConfig) -> DjiCanOptions:
+    """Validate `backends.dji_can`; ConfigError naming the field otherwise."""
+    try:
+        return DjiCanOptions.model_validate(config.options_for("dji_can"))
+    except ValidationError as exc:
+        lines = [
+            f"device {config.name!r}: backends.dji_can.{'.'.join(str(p) for p in e['loc'])}: {e['msg']}"
+            + ("" if isinstance(e.get("input"), dict) else f" (got {e.get('input')!r})")
+            for e in exc.errors()
+        ]
+        raise ConfigError("\n".join(lines), hint="see DjiCanOptions in spirob_fleet/backends/dji_can.py") \
+            from None
+
+
+def check_bus(config: DeviceConfig) -> None:
+    """Refuse cables without a motor or id, and motors whose frames collide on one bus."""
+    if config.read_only:
+        raise ConfigError(f"device {config.name!r} is read_only; dji_can drives motors",
+                          hint="use backend pen_serial for a hand-driven device")
+    motors = []
+    for c in config.cables:
+        if c.motor is None or c.bus_id is None:
+            raise ConfigError(f"device {config.name!r}: cable {c.name!r} needs 'motor' and 'bus_id'",
+                              hint="name the motor (GM6020 or M2006) and its CAN id on the cable")
+        motors.append((c.name, c.motor, c.bus_id))
+    problems = bus_conflicts(motors)
+    if problems:
+        raise ConfigError(
+            f"device {config.name!r}: these motors cannot share one CAN bus:\n  " + "\n  ".join(problems),
+            hint="renumber the motors (GM6020 ids 5–7 with C610 ids 5–8, or C610 ids 1–4 with GM6020 1–4) "
+            "or put them on separate buses",
+        )
+
+
+class _Motor:
+    """One cable's motor: decoded feedback, turn count, loop and target (guarded by the group lock)."""
+
+    __slots__ = ("bus_id", "counter", "current_a", "direction", "feedback_id", "frame_id", "kind",
+                 "last_rx_s", "loop", "mode", "name", "output_rad", "radius_m", "rpm", "setpoint", "slot",
+                 "spec", "speed_rad_s", "temp_c")
+
+    def __init__(self, name: str, kind: str, bus_id: int, radius_m: float, direction: int, loop: CableLoop):
+        self.name, self.kind, self.spec, self.bus_id = name, kind, spec_of(kind), bus_id
+        self.frame_id, self.slot = command_slot(kind, bus_id)
+        self.feedback_id = feedback_id(kind, bus_id)
+        self.radius_m, self.direction, self.loop = radius_m, direction, loop
+        self.counter = MultiTurnCounter()
+        self.last_rx_s: float | None = None
+        self.output_rad = self.speed_rad_s = self.current_a = 0.0
+        self.rpm = 0
+        self.temp_c = math.nan
+        self.mode, self.setpoint = CableMode.RELAXED, 0.0
+
+    def length_m(self) -> float:
+        return -self.direction * self.radius_m * self.output_rad if self.last_rx_s is not None else math.nan
+
+    def speed_m_s(self) -> float:
+        return -self.direction * self.radius_m * self.speed_rad_s if self.last_rx_s is not None else math.nan
+
+    def tension_n(self) -> float:
+        torque = self.spec.torque_constant_nm_a * self.current_a
+        return self.direction * torque / self.radius_m if self.last_rx_s is not None else math.nan
+
+
+def _make_motor(c: Any, options: DjiCanOptions) -> _Motor:
+    spec: MotorSpec = spec_of(c.motor)
+    mass_kg = spec.rotor_inertia_kg_m2 / c.spool_radius_m**2
+    max_force_n = spec.torque_constant_nm_a * spec.max_current_a / c.spool_radius_m
+    loop = CableLoop(
+        LoopGains.for_mass(mass_kg, options.speed_bandwidth_hz, options.position_bandwidth_hz),
+        max_speed_m_s=c.limits.max_speed_m_s,
+        max_pull_n=min(max_force_n, c.limits.max_tension_n),
+        max_push_n=max_force_n,
+    )
+    return _Motor(c.name, c.motor, c.bus_id, c.spool_radius_m, c.direction, loop)
+
+
+class DjiCanGroup(CableGroupBase):
+    """A cable group on one CAN bus of DJI motors."""
+
+    def __init__(self, config: DeviceConfig, bus: can.BusABC, options: DjiCanOptions, *,
+                 clock: Callable[[], float] = time.monotonic, own_bus: bool = True) -> None:
+        check_bus(config)
+        super().__init__(config.group_info())
+        self._bus, self._own_bus, self._options, self._clock = bus, own_bus, options, clock
+        self._motors = [_make_motor(c, options) for c in config.cables]
+        self._by_feedback = {m.feedback_id: m for m in self._motors}
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._silent: str | None = None  # set by the thread; turned into a fault by poll
+        self._send_error: str | None = None  # set by the thread, consumed by poll
+        self._send_error_s = -math.inf
+        self._last_stamp_s = clock()
+        self.frames_sent = 0
+        self.bad_frames = 0
+        self._started_s = clock()
+        self._thread = threading.Thread(target=self._run, name=f"dji_can:{config.name}", daemon=True)
+        self._thread.start()
+        deadline = self._started_s + options.startup_timeout_s
+        while clock() < deadline and any(m.last_rx_s is None for m in self._motors):
+            time.sleep(0.002)
+        missing = [m for m in self._motors if m.last_rx_s is None]
+        if missing:
+            self._fail("no feedback from " + ", ".join(self._describe(m) for m in missing)
+                       + f" within {options.startup_timeout_s:g} s of start-up")
+
+    # --- CableGroupBase hooks (owner thread) ----------------------------------------------------
+    def _apply(self, index: int, mode: CableMode, setpoint: float) -> None:
+        with self._lock:
+            motor = self._motors[index]
+            if mode is CableMode.POSITION and not math.isfinite(setpoint):
+                setpoint = motor.length_m()
+            motor.mode, motor.setpoint = mode, setpoint
+
+    def _advance(self, now_s: float) -> None:
+        reason, self._send_error = self._silent or self._send_error, None
+        if reason is not None and self._lifecycle is not Lifecycle.FAULT:
+            self._fail(reason)
+
+    def _read(self) -> Sequence[CableReading]:
+        with self._lock:
+            return [CableReading(m.length_m(), m.speed_m_s(), m.tension_n(), m.current_a, m.temp_c)
+                    for m in self._motors]
+
+    def _stamp_s(self) -> float:
+        return self._last_stamp_s
+
+    def _check_fault_cleared(self) -> None:
+        now = self._clock()
+        with self._lock:
+            silent = [m for m in self._motors
+                      if m.last_rx_s is None or now - m.last_rx_s > self._options.feedback_timeout_s]
+            send_failing = now - self._send_error_s <= self._options.feedback_timeout_s
+            if not silent and not send_failing:
+                self._silent = None
+                return
+        why = ("CAN sends still failing" if send_failing else
+               "still silent: " + ", ".join(self._describe(m) for m in silent))
+        raise DeviceFault(f"{self._info.device}: {why}", device=self._info.device,
+                          hint="check the motor's power and CAN wiring (CANH/CANL, 120 Ω termination)")
+
+    def reset_fault(self) -> None:
+        """fault → inactive once every motor answers again; the cables then hold where they are."""
+        was_fault = self._lifecycle is Lifecycle.FAULT
+        super().reset_fault()
+        if was_fault:
+            self.make_safe(SafeAction.HOLD)
+
+    def _on_close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+        with contextlib.suppress(can.CanError):
+            self._send_currents({m.frame_id: {} for m in self._motors})  # zero torque on the way out
+        if self._own_bus:
+            self._bus.shutdown()
+
+    # --- the bus thread -------------------------------------------------------------------------
+    @staticmethod
+    def _describe(m: _Motor) -> str:
+        return f"motor {m.name} ({m.kind} id {m.bus_id}, feedback 0x{m.feedback_id:03X})"
+
+    def _run(self) -> None:
+        period = 1.0 / self._options.loop_hz
+        next_tick = self._clock() + period
+        last_tick = self._clock()
+        while not self._stop.is_set():
+            now = self._clock()
+            if now < next_tick:
+                msg = self._bus.recv(timeout=next_tick - now)
+                if msg is not None:
+                    self._on_frame(msg)
+                continue
+            self._tick(now, min(now - last_tick, 10 * period))
+            last_tick = now
+            next_tick += period
+            if next_tick < now:
+                next_tick = now + period  # fell behind (a loaded machine): skip, do not burst
+
+    def _on_frame(self, msg: can.Message) -> None:
+        motor = self._by_feedback.get(msg.arbitration_id)
+        if motor is None or msg.is_extended_id or msg.is_remote_frame:
+            return
+        try:
+            fb = decode_feedback(motor.kind, msg.data)
+        except ProtocolError:
+            self.bad_frames += 1
+            return
+        now = self._clock()
+        with self._lock:
+            dt = 0.0 if motor.last_rx_s is None else now - motor.last_rx_s
+            ticks = motor.counter.update(fb.angle_ticks, fb.speed_rpm, dt)
+            gear = motor.spec.gear_ratio
+            motor.output_rad = ticks / ENCODER_TICKS * TWO_PI / gear
+            motor.rpm = fb.speed_rpm
+            motor.speed_rad_s = fb.speed_rpm * TWO_PI / 60.0 / gear
+            motor.current_a = feedback_raw_to_current(motor.spec, fb.current_raw)
+            motor.temp_c = float(fb.temperature_c) if fb.temperature_c is not None else math.nan
+            motor.last_rx_s = now
+            self._last_stamp_s = now
+
+    def _tick(self, now: float, dt_s: float) -> None:
+        frames: dict[int, dict[int, int]] = {}
+        with self._lock:
+            for m in self._motors:
+                frames.setdefault(m.frame_id, {})
+                silent = m.last_rx_s is None or now - m.last_rx_s > self._options.feedback_timeout_s
+                if silent:
+                    if self._silent is None and now - self._started_s > self._options.feedback_timeout_s:
+                        gap_ms = (now - (m.last_rx_s or self._started_s)) * 1000
+                        self._silent = f"{self._describe(m)} silent for {gap_ms:.0f} ms"
+                        self._safe_locked()
+                    continue  # no current for a motor we cannot see
+                force_n = m.loop.step(m.mode, m.setpoint, m.length_m(), m.speed_m_s(), dt_s)
+                current_a = m.direction * force_n * m.radius_m / m.spec.torque_constant_nm_a
+                frames[m.frame_id][m.slot] = current_to_raw(m.spec, current_a)
+        try:
+            self._send_currents(frames)
+        except can.CanError as exc:
+            self._send_error = f"CAN send failed on {self._options.channel}: {exc}"
+            self._send_error_s = now
+
+    def _safe_locked(self) -> None:
+        """The thread's own immediate safe state on silence; poll then records the fault."""
+        for m in self._motors:
+            if self._info.safe_action is SafeAction.HOLD and m.last_rx_s is not None:
+                m.mode, m.setpoint = CableMode.POSITION, m.length_m()
+            else:
+                m.mode, m.setpoint = CableMode.RELAXED, 0.0
+
+    def _send_currents(self, frames: dict[int, dict[int, int]]) -> None:
+        for frame_id, slots in frames.items():
+            msg = can.Message(arbitration_id=frame_id, data=encode_command(slots), is_extended_id=False)
+            self._bus.send(msg)
+            self.frames_sent += 1
+
+
+def create(config: DeviceConfig) -> DjiCanGroup:
+    """Open the bus named in `backends.dji_can` and start driving the device's motors."""
+    options = parse_options(config)
+    check_bus(config)
+    try:
+        bus = can.Bus(interface=options.interface, channel=options.channel, bitrate=options.bitrate)
+    except (can.CanError, OSError, ValueError, ImportError) as exc:
+        raise ConfigError(
+            f"device {config.name!r}: cannot open CAN {options.interface}:{options.channel}: {exc}",
+            hint=f"bring the interface up: sudo ip link set {options.channel} up type can bitrate "
+            f"{options.bitrate}",
+        ) from None
+    return DjiCanGroup(config, bus, options)
