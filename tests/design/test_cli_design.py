@@ -1,0 +1,41 @@
+"""`spirob-fleet design` as a user runs it: a real subprocess."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "spirob_fleet.cli", "design", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+
+
+def test_preset_json_and_files(tmp_path: Path) -> None:
+    out = _cli("drone_arm", "--json", "--bed-mm", "256", "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    record = json.loads(out.stdout)
+    assert record["design"]["n_units"] == len(record["units"]) == 42
+    assert len(record["segments"]) >= 4
+    for kind in ("svg", "stl", "json"):
+        assert Path(record["files"].get(kind, tmp_path / f"drone_arm.{kind}")).exists()
+
+
+def test_parameters_override_a_preset() -> None:
+    out = _cli("fig3_planar", "--units", "20", "--json")
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["design"]["n_units"] == 20
+
+
+def test_bad_input_is_a_message_not_a_traceback() -> None:
+    out = _cli("--b", "-0.1", "--tip-mm", "5", "--units", "20")
+    assert out.returncode == 2
+    assert "b=-0.1" in out.stderr and "Traceback" not in out.stderr
+    out = _cli("nosuchrobot")
+    assert out.returncode == 2 and "fig3_planar" in out.stderr and "Traceback" not in out.stderr
