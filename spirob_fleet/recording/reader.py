@@ -1,0 +1,162 @@
+"""Read spirob-fleet .rrd files back with rerun's own reader (rerun.chunk.RrdReader).
+
+A file closed cleanly has a footer and is opened as a LazyStore (only the chunks asked for are
+loaded); a file without one (its process was killed) is read as a stream, which scans it whole.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+from spirob_fleet.recording import paths
+from spirob_fleet.recording.errors import CorruptRun
+
+SCALARS = "Scalars:scalars"
+"""Column of a Scalars archetype in a chunk's record batch."""
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    """One logged event read back (device, mission step or drone)."""
+
+    entity: str
+    wall_s: float
+    device_s: float | None
+    kind: str
+    text: str
+    level: str
+    data: dict[str, Any] = field(default_factory=dict)
+
+
+def _ns_to_s(col: pa.Array) -> np.ndarray:
+    return col.cast(pa.int64()).to_numpy(zero_copy_only=False) / 1e9
+
+
+def _first(value: list | None) -> Any:
+    return value[0] if value else None
+
+
+class RrdFile:
+    """One .rrd file opened for reading; raises CorruptRun if rerun cannot read it."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        try:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                from rerun.chunk import RrdReader
+
+                self._reader = RrdReader(self.path)
+                recordings = self._reader.recordings()
+        except (OSError, ValueError, RuntimeError) as exc:
+            raise CorruptRun(f"{self.path}: rerun cannot read it: {exc}",
+                             hint="check the file with `rerun rrd verify`; remove or replace it") from exc
+        if not recordings:
+            raise CorruptRun(f"{self.path}: holds no recording", hint="was it written by spirob-fleet?")
+        self.recording_id = recordings[0].recording_id
+        self.application_id = recordings[0].application_id
+        self.complete = not any("footer" in str(w.message) for w in caught)
+        self._store = None
+        if self.complete:
+            try:
+                self._store = self._reader.store()
+            except (ValueError, RuntimeError):
+                self.complete = False
+
+    def entity_paths(self) -> list[str]:
+        """Entity paths in the file (cheap with a footer, a full scan without)."""
+        if self._store is not None:
+            return list(self._store.schema().entity_paths())
+        return sorted({c.entity_path for c in self._stream(None)})
+
+    def _stream(self, content: str | list[str] | None, **kw: Any):
+        try:
+            if self._store is not None:
+                s = self._store.stream()
+            else:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    s = self._reader.stream()
+            return s.filter(content=content, **kw) if content is not None or kw else s
+        except (ValueError, RuntimeError) as exc:
+            raise CorruptRun(f"{self.path}: {exc}") from exc
+
+    def batches(self, content: str | list[str], **kw: Any) -> Iterator[tuple[str, pa.RecordBatch]]:
+        """(entity path, record batch) of every chunk matching an entity filter."""
+        try:
+            for chunk in self._stream(content, **kw):
+                yield chunk.entity_path, chunk.to_record_batch()
+        except (ValueError, RuntimeError, OSError) as exc:
+            raise CorruptRun(f"{self.path}: reading failed: {exc}",
+                             hint="check the file with `rerun rrd verify`") from exc
+
+    def static_values(self, entity: str) -> dict[str, Any]:
+        """The static AnyValues of an entity as {component: first value}."""
+        out: dict[str, Any] = {}
+        for _, rb in self.batches(entity, is_static=True):
+            for name in rb.schema.names:
+                if not name.startswith("rerun.") and ":" not in name:
+                    out[name] = _first(rb.column(name)[0].as_py())
+        return out
+
+    def series(self, entity: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(device_time_s, wall_time_s, values rows×instances) of a Scalars entity, sorted by wall time."""
+        dev, wall, vals, width = [], [], [], None
+        for _, rb in self.batches(entity, is_static=False):
+            if SCALARS not in rb.schema.names:
+                continue
+            col = rb.column(SCALARS)
+            flat = col.flatten().to_numpy(zero_copy_only=False)
+            n = len(rb)
+            if n == 0:
+                continue
+            width = len(flat) // n
+            vals.append(flat.reshape(n, width))
+            names = rb.schema.names
+            wall.append(_ns_to_s(rb.column(paths.WALL_TIMELINE)) if paths.WALL_TIMELINE in names
+                        else np.full(n, np.nan))
+            dev.append(_ns_to_s(rb.column(paths.DEVICE_TIMELINE)) if paths.DEVICE_TIMELINE in names
+                       else np.full(n, np.nan))
+        if not vals:
+            return np.empty(0), np.empty(0), np.empty((0, 0))
+        d, w, v = np.concatenate(dev), np.concatenate(wall), np.concatenate(vals)
+        order = np.argsort(w, kind="stable")
+        return d[order], w[order], v[order]
+
+    def events(self, content: str | list[str]) -> list[Event]:
+        """TextLog events (with kind/data_json or step fields) of the matching entities, by wall time."""
+        out: list[Event] = []
+        for entity, rb in self.batches(content, is_static=False):
+            names = rb.schema.names
+            if "TextLog:text" not in names:
+                continue
+            cols = {n: rb.column(n).to_pylist() for n in names
+                    if not n.startswith("rerun.") and n not in (paths.WALL_TIMELINE, paths.DEVICE_TIMELINE,
+                                                                  "log_time")}
+            wall = _ns_to_s(rb.column(paths.WALL_TIMELINE)) if paths.WALL_TIMELINE in names else None
+            dev = _ns_to_s(rb.column(paths.DEVICE_TIMELINE)) if paths.DEVICE_TIMELINE in names else None
+            for i in range(len(rb)):
+                extra = {k: _first(v[i]) for k, v in cols.items() if not k.startswith("TextLog:")}
+                data = json.loads(extra.pop("data_json", None) or "{}")
+                for key in ("measured_json", "devices_json"):
+                    if key in extra:
+                        extra[key.removesuffix("_json")] = json.loads(extra.pop(key) or "null")
+                data.update({k: v for k, v in extra.items() if k != "kind"})
+                out.append(Event(
+                    entity=entity, wall_s=float(wall[i]) if wall is not None else float("nan"),
+                    device_s=None if dev is None or np.isnan(dev[i]) else float(dev[i]),
+                    kind=str(extra.get("kind") or extra.get("event") or "log"),
+                    text=str(_first(cols["TextLog:text"][i]) or ""),
+                    level=str(_first(cols.get("TextLog:level", [None] * len(rb))[i]) or "INFO"),
+                    data=data,
+                ))
+        out.sort(key=lambda e: e.wall_s)
+        return out
