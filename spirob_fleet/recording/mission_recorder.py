@@ -44,8 +44,8 @@ class MissionRecorder(ProcessRecorder):
             self._steps.append(step)
         self._running[step] = wall_s
         self._log(entity, wall_s, None, rr.TextLog(f"{step} ({kind}) started", level="INFO"),
-                  rr.AnyValues(event="started", step=step, kind=kind, devices_json=json.dumps(list(devices)),
-                               data_json=to_json(params)))
+                  rr.AnyValues(event="started", step=step, step_kind=kind,
+                               devices_json=json.dumps(list(devices)), data_json=to_json(params)))
         self._log(paths.MISSION_STEP_INDEX, wall_s, None, rr.Scalars(float(self._steps.index(step))))
 
     def step_finished(self, step: str, outcome: str, wall_s: float,

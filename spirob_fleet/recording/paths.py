@@ -8,7 +8,7 @@ Layout of one run (all processes share one recording id, each writes its own .rr
     /devices/<dev>/events                   TextLog + kind/data_json (contact, limit, fault, lifecycle…)
     /devices/<dev>/body                     LineStrips3D centre line + Boxes3D units (m)
     /mission/log                            TextLog of the mission engine
-    /mission/steps/<step>                   TextLog + event/kind/outcome/devices_json/measured_json
+    /mission/steps/<step>                   TextLog + event/step_kind/outcome/devices_json/measured_json
     /mission/step_index                     Scalars: index of the running step (a timeline of steps)
     /mission/steps/<step>/measured/<name>   Scalars: values a step measured
     /mission/scene/<object>                 Boxes3D / Ellipsoids3D / Capsules3D (static)

@@ -2,11 +2,16 @@
 
 A file closed cleanly has a footer and is opened as a LazyStore (only the chunks asked for are
 loaded); a file without one (its process was killed) is read as a stream, which scans it whole.
+A file whose last frame was cut short is first repaired into a temporary copy with rerun's own
+`rerun rrd merge --continue-on-error`, which keeps every complete frame.
 """
 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+import tempfile
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -49,27 +54,49 @@ class RrdFile:
 
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
+        self.repaired = False
+        self._tmp: tempfile.TemporaryDirectory | None = None
+        if not self.path.is_file():
+            raise CorruptRun(f"{self.path}: no such file", hint="was the run folder copied whole?")
         try:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                from rerun.chunk import RrdReader
-
-                self._reader = RrdReader(self.path)
-                recordings = self._reader.recordings()
-        except (OSError, ValueError, RuntimeError) as exc:
-            raise CorruptRun(f"{self.path}: rerun cannot read it: {exc}",
-                             hint="check the file with `rerun rrd verify`; remove or replace it") from exc
+            recordings, caught = self._open(self.path)
+        except RuntimeError as exc:
+            recordings, caught = self._open_repaired(exc)
         if not recordings:
             raise CorruptRun(f"{self.path}: holds no recording", hint="was it written by spirob-fleet?")
         self.recording_id = recordings[0].recording_id
         self.application_id = recordings[0].application_id
-        self.complete = not any("footer" in str(w.message) for w in caught)
+        self.complete = not self.repaired and not any("footer" in str(w.message) for w in caught)
         self._store = None
-        if self.complete:
+        if self.complete or self.repaired:
             try:
                 self._store = self._reader.store()
             except (ValueError, RuntimeError):
                 self.complete = False
+
+    def _open(self, path: Path) -> tuple[list, list]:
+        from rerun.chunk import RrdReader
+
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            self._reader = RrdReader(path)
+            recordings = self._reader.recordings()
+        return recordings, caught
+
+    def _open_repaired(self, error: Exception) -> tuple[list, list]:
+        """Copy the complete frames of a file cut short (a killed writer) and open the copy."""
+        self._tmp = tempfile.TemporaryDirectory(prefix="spirob-rrd-")
+        fixed = Path(self._tmp.name) / self.path.name
+        proc = subprocess.run([sys.executable, "-m", "rerun", "rrd", "merge", "--continue-on-error",
+                               str(self.path), "-o", str(fixed)], capture_output=True, text=True)
+        try:
+            if proc.returncode != 0 or not fixed.is_file():
+                raise RuntimeError(proc.stderr.strip().splitlines()[-1:] or "repair failed")
+            self.repaired = True
+            return self._open(fixed)
+        except RuntimeError as exc:
+            raise CorruptRun(f"{self.path}: rerun cannot read it: {error}",
+                             hint="check it with `rerun rrd verify`; remove or replace the file") from exc
 
     def entity_paths(self) -> list[str]:
         """Entity paths in the file (cheap with a footer, a full scan without)."""
