@@ -1,9 +1,303 @@
-"""`spirob-fleet` subcommands of the drone area (being built this session; registers nothing yet)."""
+"""`spirob-fleet drone …`: run the built-in vehicle sim, read a vehicle's status, fly it by hand, bridge it.
+
+spirob-fleet drone sim --listen udpin:127.0.0.1:14560 [--device devices/drone.yaml] [--prearm-delay 0.5]
+spirob-fleet drone status --device devices/drone.yaml        (or --url udp:127.0.0.1:14550)
+spirob-fleet drone fly --device devices/drone.yaml arm takeoff:3 goto:5,0,-3 hold:5 yaw:90 land
+spirob-fleet drone bridge --device devices/drone.yaml --zenoh-listen tcp/127.0.0.1:7447
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import signal
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+from spirob_fleet.errors import ConfigError
+
+FLY_HELP = (
+    "steps in order: mode:NAME, arm, disarm, takeoff:ALT_M, goto:N,E,D, hold:SECONDS, yaw:DEG, "
+    "land, rtl, wait:SECONDS"
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this area's subcommands to the CLI."""
+    drone = sub.add_parser("drone", help="MAVLink drone: built-in vehicle sim, status, manual flight, bridge")
+    dsub = drone.add_subparsers(dest="drone_command", metavar="ACTION", required=True)
+
+    sim = dsub.add_parser("sim", help="run the built-in MAVLink vehicle (an ArduPilot copter) in real time")
+    _device_arg(sim)
+    sim.add_argument("--listen", help="udpin:HOST:PORT (a GCS connects) or udpout:HOST:PORT (like SITL)")
+    sim.add_argument("--prearm-delay", type=float, dest="prearm_delay_s", help="seconds of failing pre-arm")
+    sim.add_argument("--time-scale", type=float, dest="time_scale", help="simulated seconds per wall second")
+    sim.add_argument("--rate", type=float, dest="rate_hz", help="physics steps per simulated second (>= 200)")
+    sim.add_argument("--seed", type=int)
+    sim.add_argument("--gust", type=float, dest="gust_m_s", help="wind gust std-dev, m/s")
+    sim.add_argument(
+        "--gcs-failsafe", type=float, dest="gcs_failsafe_s", help="seconds without GCS heartbeat"
+    )
+    sim.add_argument("--gcs-failsafe-action", choices=("rtl", "land"), dest="gcs_failsafe_action")
+    sim.add_argument("--auto-disarm", type=float, dest="auto_disarm_s")
+    sim.add_argument("--duration", type=float, help="stop after this many wall seconds")
+    _signing_args(sim)
+    _zenoh_args(sim)
+    sim.set_defaults(func=_cmd_sim)
+
+    status = dsub.add_parser("status", help="connect, print the vehicle's state as JSON, disconnect")
+    _link_args(status)
+    status.add_argument("--watch", type=float, default=0.0, help="keep printing for this many seconds")
+    status.set_defaults(func=_cmd_status)
+
+    fly = dsub.add_parser("fly", help="fly a few steps by hand (for manual checks)", description=FLY_HELP)
+    _link_args(fly)
+    fly.add_argument("steps", nargs="+", help=FLY_HELP)
+    fly.set_defaults(func=_cmd_fly)
+
+    bridge = dsub.add_parser("bridge", help="publish the drone's pose on Zenoh until Ctrl-C")
+    _link_args(bridge)
+    _zenoh_args(bridge)
+    bridge.add_argument("--rate", type=float, default=30.0, dest="rate_hz")
+    bridge.add_argument("--duration", type=float, help="stop after this many seconds")
+    bridge.set_defaults(func=_cmd_bridge)
+
+
+def _device_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--device", type=Path, help="a kind: drone device file (default: built-in defaults)")
+
+
+def _signing_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--signing-key-file", type=Path, help="MAVLink 2 signing key file (64 hex digits or passphrase)"
+    )
+    p.add_argument("--signing-key-env", help="environment variable holding the signing key")
+
+
+def _zenoh_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--zenoh-listen", action="append", default=[], help="tcp/127.0.0.1:PORT (repeatable)")
+    p.add_argument("--zenoh-connect", action="append", default=[], help="tcp/127.0.0.1:PORT (repeatable)")
+    p.add_argument("--fleet", default="default")
+    p.add_argument("--name", default=None, help="drone device name (default: the device file's, or 'drone')")
+
+
+def _link_args(p: argparse.ArgumentParser) -> None:
+    _device_arg(p)
+    p.add_argument(
+        "--url", help="MAVLink URL (overrides the device file): udp:HOST:PORT, udpout:…, tcp:…, /dev/tty…"
+    )
+    p.add_argument("--timeout", type=float, default=None, help="seconds to wait for the first heartbeat")
+    _signing_args(p)
+
+
+def _settings(args: argparse.Namespace) -> Any:
+    from spirob_fleet.device_config import load_device_file
+    from spirob_fleet.drone.config import drone_settings
+
+    if args.device is None:
+        return None
+    return drone_settings(load_device_file(args.device), base_dir=args.device.parent)
+
+
+def _cli_key(args: argparse.Namespace) -> bytes | None:
+    from spirob_fleet.drone.config import SigningKey
+
+    if args.signing_key_file is None and args.signing_key_env is None:
+        return None
+    try:
+        key = SigningKey(name="cli", key_file=args.signing_key_file, key_env=args.signing_key_env)
+    except ValueError as exc:
+        raise ConfigError(f"signing key options: {exc}") from None
+    return key.secret()
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError
+
+    from spirob_fleet.drone.config import SimOptions
+    from spirob_fleet.drone.vehicle_sim import VehicleSim
+
+    settings = _settings(args)
+    base = settings.sim if settings is not None and settings.sim is not None else SimOptions()
+    names = (
+        "listen",
+        "prearm_delay_s",
+        "time_scale",
+        "rate_hz",
+        "seed",
+        "gust_m_s",
+        "gcs_failsafe_s",
+        "gcs_failsafe_action",
+        "auto_disarm_s",
+    )
+    overrides = {n: getattr(args, n) for n in names if getattr(args, n) is not None}
+    try:
+        opts = SimOptions.model_validate({**base.model_dump(), **overrides})
+    except ValidationError as exc:
+        raise ConfigError(
+            "drone sim: " + "; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())
+        ) from None
+    key = _cli_key(args)
+    if key is None and settings is not None and settings.sim is not None and opts.link.signing is not None:
+        key = opts.link.signing.secret(settings.base_dir)
+    name = args.name or (settings.name if settings else "drone")
+    sim = VehicleSim(opts, key)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    session = None
+    try:
+        if args.zenoh_listen or args.zenoh_connect:
+            session = _open_zenoh(args)
+            from spirob_fleet.drone.payload import subscribe_payload
+            from spirob_fleet.fleet.keys import FleetKeys
+
+            subscribe_payload(session, FleetKeys(args.fleet), name, sim.set_payload, sim.log)
+        signed = "signed" if key else "unsigned"
+        print(
+            f"vehicle sim {name!r} on {opts.listen} ({signed}, prearm {opts.prearm_delay_s} s, "
+            f"x{opts.time_scale} real time, {opts.rate_hz:.0f} Hz)",
+            file=sys.stderr,
+            flush=True,
+        )
+        stats = sim.run(stop, duration_s=args.duration)
+    except KeyboardInterrupt:
+        stats = sim.stats
+    finally:
+        sim.close()
+        if session is not None:
+            session.close()
+    print(
+        f"vehicle sim: {stats.steps} steps in {stats.wall_s:.1f} s wall = {stats.rate_hz():.0f} steps/s "
+        f"(late {stats.late_steps}, resyncs {stats.resyncs}); rejected packets {sim.transport.rejected}",
+        file=sys.stderr,
+        flush=True,
+    )
+    return 0
+
+
+def _open_zenoh(args: argparse.Namespace) -> Any:
+    import zenoh
+
+    from spirob_fleet.drone.zenoh_conf import peer_config
+
+    return zenoh.open(peer_config(listen=args.zenoh_listen, connect=args.zenoh_connect))
+
+
+def _link(args: argparse.Namespace) -> Any:
+    from spirob_fleet.drone.config import LinkOptions
+    from spirob_fleet.drone.link import DroneLink
+
+    settings = _settings(args)
+    key = _cli_key(args)
+    if settings is not None:
+        url = args.url or settings.url
+        opts = settings.link
+        key = key if key is not None else settings.signing_key()
+        baud = settings.mavlink.baud if settings.mavlink is not None else 57600
+    elif args.url:
+        url, opts, baud = args.url, LinkOptions(), 57600
+    else:
+        raise ConfigError("say which vehicle: --device devices/drone.yaml or --url udp:127.0.0.1:14550")
+    if args.timeout is not None:
+        opts = opts.model_copy(update={"connect_timeout_s": args.timeout})
+    return DroneLink(url, opts, key, baud=baud, log=lambda t: print(t, file=sys.stderr, flush=True))
+
+
+def _cmd_status(args: argparse.Namespace) -> int:
+    import time
+
+    with _link(args) as link:
+        link.wait_for(lambda s: math.isfinite(s.position_ned_m[0]), 2.0)
+        end = time.monotonic() + args.watch
+        while True:
+            print(json.dumps(link.state().as_dict(), default=str), flush=True)
+            if time.monotonic() >= end:
+                return 0
+            time.sleep(1.0)
+
+
+def _cmd_fly(args: argparse.Namespace) -> int:
+    import time
+
+    steps = [_parse_step(s) for s in args.steps]
+    with _link(args) as link:
+        for verb, values in steps:
+            print(f"fly: {verb} {values}", file=sys.stderr, flush=True)
+            if verb == "mode":
+                link.set_mode(values[0])
+            elif verb == "arm":
+                link.arm()
+            elif verb == "disarm":
+                link.disarm()
+            elif verb == "takeoff":
+                link.takeoff(float(values[0]))
+            elif verb == "goto":
+                link.goto_ned(*(float(v) for v in values))
+            elif verb == "hold":
+                report = link.hold(duration_s=float(values[0]) if values else 0.0)
+                print(f"fly: held within {report.max_error_m:.2f} m", file=sys.stderr, flush=True)
+            elif verb == "yaw":
+                link.set_yaw(float(values[0]))
+            elif verb == "land":
+                link.land()
+            elif verb == "rtl":
+                link.rtl()
+            elif verb == "wait":
+                time.sleep(float(values[0]))
+            print(json.dumps(link.state().as_dict(), default=str), flush=True)
+    return 0
+
+
+ARITY = {
+    "mode": 1,
+    "arm": 0,
+    "disarm": 0,
+    "takeoff": 1,
+    "goto": 3,
+    "hold": (0, 1),
+    "yaw": 1,
+    "land": 0,
+    "rtl": 0,
+    "wait": 1,
+}
+
+
+def _parse_step(text: str) -> tuple[str, list[str]]:
+    verb, _, rest = text.partition(":")
+    values = [v for v in rest.split(",") if v] if rest else []
+    want = ARITY.get(verb)
+    ok = want is not None and (len(values) in want if isinstance(want, tuple) else len(values) == want)
+    if ok and verb not in ("mode",):
+        try:
+            [float(v) for v in values]
+        except ValueError:
+            ok = False
+    if not ok:
+        raise ConfigError(f"fly step {text!r} is not understood", hint=FLY_HELP)
+    return verb, values
+
+
+def _cmd_bridge(args: argparse.Namespace) -> int:
+    from spirob_fleet.drone.bridge import DroneBridge
+    from spirob_fleet.fleet.keys import FleetKeys
+
+    settings = _settings(args)
+    name = args.name or (settings.name if settings else "drone")
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    session = _open_zenoh(args)
+    try:
+        with _link(args) as link:
+            bridge = DroneBridge(link, session, FleetKeys(args.fleet), name, rate_hz=args.rate_hz)
+            try:
+                stop.wait(args.duration)
+            except KeyboardInterrupt:
+                pass
+            finally:
+                bridge.close()
+    finally:
+        session.close()
+    return 0
