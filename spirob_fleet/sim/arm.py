@@ -1,0 +1,166 @@
+"""One SpiRob as MuJoCo bodies, joints and cables, added to a model spec from its `SpiralDesign`.
+
+Kinematic tree from the base (clamped to its root frame) to the tip: one body per unit, its frame
+the unit's own (origin on the central axis at the tip-side joint, +x towards the base), so unit i
+sits at x = −length_m(i) in unit i+1's frame and bends about its base-side joint. Collision shape:
+the convex hull of the unit's outline — the half outline mirrored about the axis and extruded to
+the unit's depth (2 cables), or revolved about the axis in 8 steps (3 cables: a rotated profile
+whose octagonal section stands in for the paper's cut, square-ish cross-section). Joints: one
+hinge about z (2 cables) or two hinges about y and z (3 cables), limited to ±max_bend_rad (the
+units touch there; neighbours do not collide otherwise, MuJoCo filters parent–child contacts).
+Cables: spatial tendons through a site at each hole, knotted on the tip unit and leaving the base
+through an exit site on the root, each with a motor actuator (force on the tendon, negative
+pulls).
+
+The root frame's −x axis is the arm's direction from base to tip.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from spirob_fleet.sim.elastic import TPU95A_MODULUS_PA, joint_elastics
+
+ARM_RGBA = (0.25, 0.55, 0.85, 1.0)
+MOTOR_TICK_S = 0.001
+LIMIT_TIMECONST_TICKS = 3.0
+"""Joint limits (units touching) are stiff: their time constant is a few physics steps."""
+
+
+@dataclass(frozen=True, slots=True)
+class ArmOptions:
+    """Physical options of one arm (from the device file's sim options)."""
+
+    modulus_pa: float = TPU95A_MODULUS_PA
+    stiffness_scale: float = 1.0
+    damping_ratio: float = 0.5
+    friction: float = 0.8
+    cable_friction_n: float = 0.05
+    scale: float = 1.0
+    with_motors: bool = True
+    max_joint_rad_s: float = 500.0
+    substeps: int = 1
+
+
+@dataclass(frozen=True, slots=True)
+class _Unit:
+    """A unit's geometry in model units (the design's, times the model scale)."""
+
+    index: int
+    length_m: float
+    depth_m: float
+    x_start_m: float
+    half_outline_m: np.ndarray
+    joint_thickness_m: float
+    max_bend_rad: float
+    hole_positions_m: np.ndarray
+    mass_kg: float
+
+
+def _scaled_units(design, scale: float) -> list[_Unit]:
+    return [_Unit(u.index, u.length_m * scale, u.depth_m * scale, u.x_start_m * scale,
+                  np.asarray(u.half_outline_m, float) * scale, u.joint_thickness_m * scale, u.max_bend_rad,
+                  np.asarray(u.hole_positions_m, float) * scale, u.mass_kg * scale**3)
+            for u in design.units]
+
+
+@dataclass
+class ArmHandle:
+    """Names of an arm's parts in the spec, and their ids once compiled (`resolve`)."""
+
+    prefix: str
+    n_units: int
+    n_cables: int
+    scale: float
+    body_names: list[str]
+    tendon_names: list[str]
+    actuator_names: list[str]
+    root_name: str
+    body_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    tendon_ids: list[int] = field(default_factory=list)
+    actuator_ids: list[int] = field(default_factory=list)
+    geom_ids: frozenset[int] = frozenset()
+
+    def resolve(self, model: mujoco.MjModel) -> None:
+        """Look up the ids of this arm's bodies, tendons, actuators and geoms in a compiled model."""
+        self.body_ids = np.array([model.body(n).id for n in self.body_names], int)
+        self.tendon_ids = [model.tendon(n).id for n in self.tendon_names]
+        self.actuator_ids = [model.actuator(n).id for n in self.actuator_names]
+        bodies = set(self.body_ids.tolist())
+        self.geom_ids = frozenset(g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in bodies)
+
+
+def _unit_vertices(unit: _Unit, n_cables: int) -> np.ndarray:
+    outline = unit.half_outline_m  # A, B, C, D with y >= 0
+    if n_cables == 3:
+        on_axis = [p for p in outline if abs(p[1]) < 1e-12]
+        off = [p for p in outline if abs(p[1]) >= 1e-12]
+        verts = [[p[0], 0.0, 0.0] for p in on_axis]
+        for k in range(8):
+            phi = 2 * math.pi * (k + 0.5) / 8
+            verts += [[p[0], p[1] * math.cos(phi), p[1] * math.sin(phi)] for p in off]
+        return np.array(verts, float)
+    half = unit.depth_m / 2
+    pts = np.vstack([outline, outline * np.array([1.0, -1.0])])
+    return np.array([[x, y, z] for x, y in pts for z in (-half, half)], float)
+
+
+def add_arm(spec: mujoco.MjSpec, design, prefix: str, parent: mujoco.MjsBody,
+            pos: tuple[float, float, float], quat_wxyz: tuple[float, float, float, float],
+            options: ArmOptions) -> ArmHandle:
+    """Add one arm under `parent`, its root at pos/quat; returns the handle of its named parts."""
+    n_cables = design.n_cables
+    units = _scaled_units(design, options.scale)
+    elastics = joint_elastics(units, n_cables, options.modulus_pa, options.stiffness_scale,
+                              options.damping_ratio, options.max_joint_rad_s)
+    root = parent.add_body(name=f"{prefix}root", pos=list(pos), quat=list(quat_wxyz))
+    n = len(units)
+    body_names = [f"{prefix}u{i}" for i in range(n)]
+    bodies: dict[int, mujoco.MjsBody] = {}
+    holder = root
+    for i in range(n - 1, -1, -1):  # base unit first
+        u = units[i]
+        body = holder.add_body(name=body_names[i], pos=[-u.length_m, 0.0, 0.0])
+        if i < n - 1:
+            el = elastics[i]
+            axes = ([0, 0, 1],) if n_cables == 2 else ([0, 1, 0], [0, 0, 1])
+            for k, axis in enumerate(axes):
+                body.add_joint(name=f"{prefix}j{i}_{k}", type=mujoco.mjtJoint.mjJNT_HINGE,
+                               pos=[u.length_m, 0.0, 0.0], axis=axis, stiffness=el.stiffness_nm_rad,
+                               damping=el.damping_nms_rad, armature=el.armature_kg_m2,
+                               range=[-u.max_bend_rad, u.max_bend_rad],
+                               limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                               solref_limit=[LIMIT_TIMECONST_TICKS * MOTOR_TICK_S / options.substeps, 1.0],
+                               solimp_limit=[0.99, 0.9999, 0.001 * options.scale, 0.5, 2.0])
+        mesh = spec.add_mesh(name=f"{prefix}m{i}")
+        mesh.uservert = _unit_vertices(u, n_cables).ravel().tolist()
+        body.add_geom(name=f"{prefix}g{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name,
+                      mass=u.mass_kg, friction=[options.friction, 0.005, 0.0001], condim=4,
+                      rgba=list(ARM_RGBA))
+        for c in range(n_cables):
+            body.add_site(name=f"{prefix}h{i}_{c}", pos=u.hole_positions_m[c].tolist(),
+                          size=[0.001 * options.scale])
+        bodies[i] = body
+        holder = body
+    base = units[n - 1]
+    tendon_names, actuator_names = [], []
+    for c in range(n_cables):
+        exit_pos = [0.01 * options.scale, *base.hole_positions_m[c][1:].tolist()]
+        root.add_site(name=f"{prefix}exit{c}", pos=exit_pos, size=[0.001 * options.scale])
+        tname = f"{prefix}cable{c}"
+        tendon = spec.add_tendon(name=tname, frictionloss=options.cable_friction_n * options.scale**2,
+                                 width=0.0005 * options.scale, rgba=[0.9, 0.9, 0.9, 1])
+        for i in range(n):
+            tendon.wrap_site(f"{prefix}h{i}_{c}")
+        tendon.wrap_site(f"{prefix}exit{c}")
+        tendon_names.append(tname)
+        if options.with_motors:
+            aname = f"{prefix}motor{c}"
+            spec.add_actuator(name=aname, trntype=mujoco.mjtTrn.mjTRN_TENDON, target=tname)
+            actuator_names.append(aname)
+    return ArmHandle(prefix=prefix, n_units=n, n_cables=n_cables, scale=options.scale, body_names=body_names,
+                     tendon_names=tendon_names, actuator_names=actuator_names, root_name=f"{prefix}root")

@@ -1,0 +1,195 @@
+"""Objects of the simulated scenes: frozen specs (from device files or agents) and their MuJoCo bodies.
+
+Kinds: cylinder (the paper grasps 5.6 to 115 mm diameters), sphere (balls), box, egg (an
+egg-like ellipsoid), tree (a trunk with 2/4/8/16 branches, the array gripper's load tests) and pot
+(a thin-walled flower pot, larger than the gripper). An object is free (a free joint, it can be
+lifted or pushed away) or fixed to the world.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+import mujoco
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+
+from spirob_fleet.errors import SceneError
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+PositiveLength = Annotated[float, Field(gt=0, le=10.0)]
+
+OBJECT_KINDS = ("cylinder", "sphere", "box", "egg", "tree", "pot")
+
+
+class _Object(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    name: str | None = Field(None, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")
+    position_m: Vec3 = (0.0, 0.0, 0.0)
+    quat_wxyz: Quat = (1.0, 0.0, 0.0, 0.0)
+    fixed: bool = Field(False, description="welded to the world instead of free")
+    mass_kg: float | None = Field(None, gt=0, description="default: from the volume at 500 kg/m³")
+    friction: float = Field(0.8, ge=0, le=5)
+    rgba: tuple[float, float, float, float] = (0.85, 0.55, 0.2, 1.0)
+
+
+class CylinderSpec(_Object):
+    """An upright cylinder (axis along its local z)."""
+
+    kind: Literal["cylinder"] = "cylinder"
+    diameter_m: PositiveLength = 0.05
+    height_m: PositiveLength = 0.1
+
+
+class SphereSpec(_Object):
+    """A ball."""
+
+    kind: Literal["sphere"] = "sphere"
+    diameter_m: PositiveLength = 0.04
+
+
+class BoxSpec(_Object):
+    """A box of full sizes x, y, z."""
+
+    kind: Literal["box"] = "box"
+    size_m: tuple[PositiveLength, PositiveLength, PositiveLength] = (0.05, 0.05, 0.05)
+
+
+class EggSpec(_Object):
+    """An egg-like ellipsoid: `length_m` along its local z, `diameter_m` across."""
+
+    kind: Literal["egg"] = "egg"
+    diameter_m: PositiveLength = 0.043
+    length_m: PositiveLength = 0.057
+
+
+class TreeSpec(_Object):
+    """A trunk standing on its base, with `branches` capsule branches rising at 45° around it."""
+
+    kind: Literal["tree"] = "tree"
+    branches: Literal[2, 4, 8, 16] = 4
+    trunk_height_m: PositiveLength = 0.2
+    trunk_diameter_m: PositiveLength = 0.012
+    branch_length_m: PositiveLength = 0.07
+    branch_diameter_m: PositiveLength = 0.006
+
+
+class PotSpec(_Object):
+    """An open flower pot: a bottom disc and a ring of thin wall panels."""
+
+    kind: Literal["pot"] = "pot"
+    diameter_m: PositiveLength = 0.16
+    height_m: PositiveLength = 0.12
+    wall_m: PositiveLength = 0.004
+
+
+ObjectSpec = Annotated[CylinderSpec | SphereSpec | BoxSpec | EggSpec | TreeSpec | PotSpec,
+                       Field(discriminator="kind")]
+_ADAPTER: TypeAdapter[Any] = TypeAdapter(ObjectSpec)
+
+
+def parse_object(spec: dict[str, Any] | BaseModel) -> Any:
+    """Validate an object spec (a dict from a file or an agent); SceneError says what is wrong."""
+    if isinstance(spec, _Object):
+        return spec
+    if not isinstance(spec, dict):
+        raise SceneError(f"an object spec must be a mapping, got {type(spec).__name__}",
+                         hint=f"give e.g. {{'kind': 'cylinder', 'diameter_m': 0.05}}; kinds: {OBJECT_KINDS}")
+    kind = spec.get("kind")
+    if kind not in OBJECT_KINDS:
+        raise SceneError(f"unknown object kind {kind!r}", hint=f"use one of: {', '.join(OBJECT_KINDS)}")
+    try:
+        return _ADAPTER.validate_python(spec)
+    except ValidationError as exc:
+        problems = "; ".join(f"{'.'.join(str(p) for p in e['loc'][1:]) or kind}: {e['msg']}"
+                             for e in exc.errors())
+        raise SceneError(f"bad {kind} spec: {problems}",
+                         hint="sizes are positive lengths in metres (e.g. diameter_m: 0.05)") from None
+
+
+def scaled(obj: Any, scale: float) -> Any:
+    """The object with every length times `scale` (and its mass times scale³), for scaled models."""
+    if scale == 1.0:
+        return obj
+    update: dict[str, Any] = {}
+    for key, value in obj:
+        if key.endswith("_m"):
+            update[key] = tuple(v * scale for v in value) if isinstance(value, tuple) else value * scale
+    if obj.mass_kg is not None:
+        update["mass_kg"] = obj.mass_kg * scale**3
+    return obj.model_copy(update=update)
+
+
+def volume_m3(obj: Any) -> float:
+    """Volume of an object (for its default mass)."""
+    if obj.kind == "cylinder":
+        return math.pi * obj.diameter_m**2 / 4 * obj.height_m
+    if obj.kind == "sphere":
+        return math.pi * obj.diameter_m**3 / 6
+    if obj.kind == "box":
+        return float(np.prod(obj.size_m))
+    if obj.kind == "egg":
+        return math.pi * obj.diameter_m**2 * obj.length_m / 6
+    if obj.kind == "tree":
+        trunk = math.pi * obj.trunk_diameter_m**2 / 4 * obj.trunk_height_m
+        return trunk + obj.branches * math.pi * obj.branch_diameter_m**2 / 4 * obj.branch_length_m
+    base = math.pi * obj.diameter_m**2 / 4 * obj.wall_m
+    return base + math.pi * obj.diameter_m * obj.height_m * obj.wall_m
+
+
+def add_object(spec: mujoco.MjSpec, obj: Any, name: str) -> None:
+    """Add the object's body (free or fixed) and geoms to a model spec, named `name`."""
+    body = spec.worldbody.add_body(name=name, pos=list(obj.position_m), quat=list(obj.quat_wxyz))
+    if not obj.fixed:
+        body.add_freejoint(name=f"{name}_free")
+    geoms = list(_geoms(obj))
+    mass = obj.mass_kg if obj.mass_kg is not None else 500.0 * volume_m3(obj)
+    vol = sum(g[3] for g in geoms)
+    for i, (gtype, size, pose, gvol) in enumerate(geoms):
+        kwargs: dict[str, Any] = {"type": gtype, "size": size, "rgba": list(obj.rgba),
+                                  "friction": [obj.friction, 0.005, 0.0001], "mass": mass * gvol / vol}
+        if "fromto" in pose:
+            kwargs["fromto"] = pose["fromto"]
+        else:
+            kwargs["pos"] = pose.get("pos", [0, 0, 0])
+            kwargs["quat"] = pose.get("quat", [1, 0, 0, 0])
+        body.add_geom(name=f"{name}_g{i}", condim=4, **kwargs)
+
+
+def _geoms(obj: Any):
+    """(type, size, pose, volume) of each geom of an object, in the object's frame."""
+    g = mujoco.mjtGeom
+    if obj.kind == "cylinder":
+        yield g.mjGEOM_CYLINDER, [obj.diameter_m / 2, obj.height_m / 2, 0], {}, volume_m3(obj)
+    elif obj.kind == "sphere":
+        yield g.mjGEOM_SPHERE, [obj.diameter_m / 2, 0, 0], {}, volume_m3(obj)
+    elif obj.kind == "box":
+        yield g.mjGEOM_BOX, [s / 2 for s in obj.size_m], {}, volume_m3(obj)
+    elif obj.kind == "egg":
+        r = obj.diameter_m / 2
+        yield g.mjGEOM_ELLIPSOID, [r, r, obj.length_m / 2], {}, volume_m3(obj)
+    elif obj.kind == "tree":
+        h, rt = obj.trunk_height_m, obj.trunk_diameter_m / 2
+        yield g.mjGEOM_CAPSULE, [rt, 0, 0], {"fromto": [0, 0, rt, 0, 0, h]}, math.pi * rt**2 * h
+        rb, lb = obj.branch_diameter_m / 2, obj.branch_length_m
+        for i in range(obj.branches):
+            z = h * (0.35 + 0.6 * (i + 0.5) / obj.branches)
+            az = i * math.pi * (3 - math.sqrt(5))  # golden angle: branches spread evenly around
+            d = lb / math.sqrt(2)
+            tip = [d * math.cos(az), d * math.sin(az), z + d]
+            yield g.mjGEOM_CAPSULE, [rb, 0, 0], {"fromto": [0, 0, z, *tip]}, math.pi * rb**2 * lb
+    elif obj.kind == "pot":
+        r, h, w = obj.diameter_m / 2, obj.height_m, obj.wall_m
+        yield g.mjGEOM_CYLINDER, [r, w / 2, 0], {"pos": [0, 0, w / 2]}, math.pi * r**2 * w
+        panels = 16
+        half = r * math.tan(math.pi / panels) + w / 2
+        for i in range(panels):
+            az = 2 * math.pi * i / panels
+            quat = [math.cos(az / 2), 0, 0, math.sin(az / 2)]
+            pos = [(r - w / 2) * math.cos(az), (r - w / 2) * math.sin(az), h / 2]
+            yield g.mjGEOM_BOX, [w / 2, half, h / 2], {"pos": pos, "quat": quat}, 2 * half * w * h
+    else:  # parse_object rejects unknown kinds; this is a programming error
+        raise SceneError(f"unknown object kind {obj.kind!r}")

@@ -1,0 +1,142 @@
+"""The scenes of the paper's robots, built as MuJoCo model specs.
+
+- table:   the 2-cable arm lying on a table, its base clamped, extending along +x (Figure 3)
+- hanging: a 3-cable arm hanging under a moving mount, gravity on (Figure 5, the drone)
+- gripper: N 3-cable arms evenly on a circle under a moving mount; each arm's cable 0 faces
+           outwards (the outer group: pulling it curls the arms outwards), cables 1 and 2 face
+           inwards (the inner group: pulling them uncurls the arms and bends them in) (Figure 6A)
+- micro:   the 2-cable micro gripper, scaled up by `model_scale` so that its tiny tip is stable at
+           1 ms (lengths, forces and contact forces are scaled back when read); its cables end on
+           the pen's sliders (tendon length limits), not on motors (Figure 4)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import mujoco
+
+from spirob_fleet.errors import SceneError
+from spirob_fleet.sim.arm import ArmHandle, ArmOptions, add_arm
+from spirob_fleet.sim.options import SimOptions
+from spirob_fleet.sim.world import MOTOR_TICK_S, SceneParts
+
+MICRO_DEFAULT_SCALE = 40.0
+MOUNT_NAME = "mount"
+TABLE_FRICTION = 0.3
+
+
+def _quat_mul(q: tuple[float, ...], r: tuple[float, ...]) -> tuple[float, float, float, float]:
+    w1, x1, y1, z1 = q
+    w2, x2, y2, z2 = r
+    return (w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2)
+
+
+def _about_z(angle_rad: float) -> tuple[float, float, float, float]:
+    return (math.cos(angle_rad / 2), 0.0, 0.0, math.sin(angle_rad / 2))
+
+
+POINT_DOWN = (math.cos(-math.pi / 4), 0.0, math.sin(-math.pi / 4), 0.0)
+"""Root frame turned so that its −x (base → tip) points down (−z)."""
+
+
+def _new_spec(options: SimOptions, scale: float) -> mujoco.MjSpec:
+    spec = mujoco.MjSpec()
+    spec.compiler.degree = False
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.gravity = [0.0, 0.0, -9.81 * scale] if options.gravity else [0.0, 0.0, 0.0]
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.noslip_iterations = 0
+    if options.table:
+        spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_PLANE,
+                                size=[5 * scale, 5 * scale, 0.1],
+                                friction=[TABLE_FRICTION, 0.005, 0.0001], rgba=[0.6, 0.6, 0.6, 1])
+    return spec
+
+
+def _arm_options(options: SimOptions, scale: float, with_motors: bool, substeps: int) -> ArmOptions:
+    return ArmOptions(modulus_pa=options.elastic_modulus_pa, stiffness_scale=options.stiffness_scale,
+                      damping_ratio=options.damping_ratio, friction=options.friction,
+                      cable_friction_n=options.cable_friction_n, scale=scale, with_motors=with_motors,
+                      max_joint_rad_s=0.5 * substeps / MOTOR_TICK_S, substeps=substeps)
+
+
+def scene_kind(options: SimOptions, n_cables: int, read_only: bool, grouped: bool) -> str:
+    """The scene a device gets: the option if set, else from what the device is."""
+    if options.scene != "auto":
+        return options.scene
+    if read_only:
+        return "micro"
+    if grouped:
+        return "gripper"
+    return "hanging" if n_cables == 3 else "table"
+
+
+def build(kind: str, design: Any, options: SimOptions) -> SceneParts:
+    """The scene parts of one device's world."""
+    builders = {"table": table, "hanging": hanging, "gripper": gripper, "micro": micro}
+    if kind not in builders:
+        raise SceneError(f"unknown scene {kind!r}", hint=f"use one of: {', '.join(builders)}")
+    want3 = kind in ("hanging", "gripper")
+    if want3 != (design.n_cables == 3):
+        raise SceneError(f"scene {kind!r} needs a {'3' if want3 else '2'}-cable design; "
+                         f"{design.name} has {design.n_cables} cables",
+                         hint="use table/micro for 2-cable designs, hanging/gripper for 3-cable ones")
+    return builders[kind](design, options)
+
+
+def table(design: Any, options: SimOptions, scale: float = 1.0, with_motors: bool = True) -> SceneParts:
+    """The 2-cable arm on a table: base clamped at the origin, the arm along +x, objects around."""
+    substeps = options.substeps or 1
+    spec = _new_spec(options, scale)
+    base_half_depth = design.units[-1].depth_m / 2 * scale
+    root_pos = (0.0, 0.0, base_half_depth + 0.001 * scale)
+    arm = add_arm(spec, design, "", spec.worldbody, root_pos, _about_z(math.pi),
+                  _arm_options(options, scale, with_motors, substeps))
+    return SceneParts(spec, [arm], None, substeps, scale, list(options.objects))
+
+
+def hanging(design: Any, options: SimOptions) -> SceneParts:
+    """A 3-cable arm under a moving mount, pointing down."""
+    substeps = options.substeps or 1
+    spec = _new_spec(options, 1.0)
+    start = options.mount_position_m or (0.0, 0.0, design.straight_length_m + 0.05)
+    mount = spec.worldbody.add_body(name=MOUNT_NAME, mocap=True, pos=list(start))
+    mount.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.06, 0.06, 0.01], pos=[0, 0, 0.012],
+                   contype=0, conaffinity=0, rgba=[0.2, 0.2, 0.2, 1])
+    arm = add_arm(spec, design, "", mount, (0.0, 0.0, 0.0), POINT_DOWN,
+                  _arm_options(options, 1.0, True, substeps))
+    return SceneParts(spec, [arm], MOUNT_NAME, substeps, 1.0, list(options.objects))
+
+
+def gripper(design: Any, options: SimOptions) -> SceneParts:
+    """N 3-cable arms evenly on a circle under a moving mount, cable 0 of each facing outwards."""
+    substeps = options.substeps or 1
+    spec = _new_spec(options, 1.0)
+    start = options.mount_position_m or (0.0, 0.0, design.straight_length_m + 0.05)
+    mount = spec.worldbody.add_body(name=MOUNT_NAME, mocap=True, pos=list(start))
+    r = options.circle_radius_m
+    mount.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r + design.base_width_m, 0.008, 0],
+                   pos=[0, 0, 0.01], contype=0, conaffinity=0, rgba=[0.2, 0.2, 0.2, 1])
+    arms: list[ArmHandle] = []
+    opts = _arm_options(options, 1.0, True, substeps)
+    for k in range(options.arms):
+        phi = 2 * math.pi * k / options.arms
+        # POINT_DOWN puts local +z (cable 0) towards world −x; turning by φ+π makes it face outwards
+        quat = _quat_mul(_about_z(phi + math.pi), POINT_DOWN)
+        pos = (r * math.cos(phi), r * math.sin(phi), 0.0)
+        arms.append(add_arm(spec, design, f"a{k}_", mount, pos, quat, opts))
+    return SceneParts(spec, arms, MOUNT_NAME, substeps, 1.0, list(options.objects))
+
+
+def micro(design: Any, options: SimOptions) -> SceneParts:
+    """The micro gripper on a table, scaled up; its cables are limited by the sliders, no motors."""
+    scale = options.model_scale or MICRO_DEFAULT_SCALE
+    parts = table(design, options, scale=scale, with_motors=False)
+    for tendon in parts.spec.tendons:
+        tendon.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+        tendon.range = [0.0, 10.0 * scale]
+        tendon.solref_limit = [2 * MOTOR_TICK_S / parts.substeps, 1.0]
+    return parts
