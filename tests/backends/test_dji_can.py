@@ -1,0 +1,234 @@
+"""The dji_can backend against the motor emulator on python-can's virtual bus."""
+
+from __future__ import annotations
+
+import time
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import can
+import pytest
+
+from spirob_fleet.backends import dji_can
+from spirob_fleet.backends.dji_protocol import decode_command
+from spirob_fleet.backends.motor_emulator import CableLoad, MotorEmulator
+from spirob_fleet.cable import CableCommand, CableMode, GroupState, Lifecycle
+from spirob_fleet.device_config import DeviceConfig, load_device_file
+from spirob_fleet.errors import ConfigError, DeviceFault
+from spirob_fleet.motors import GM6020, M2006
+
+COMMAND_IDS = {0x200, 0x1FF, 0x1FE, 0x2FE, 0x2FF}
+DEVICES = Path(__file__).resolve().parents[2] / "devices"
+
+
+def config(cables: list[dict[str, Any]], **options: Any) -> DeviceConfig:
+    opts = {"interface": "virtual", "channel": f"dji-{uuid.uuid4().hex}", **options}
+    return DeviceConfig.model_validate({"name": "arm", "kind": "cable_group", "design": "fig3_planar",
+                                        "backend": "dji_can", "backends": {"dji_can": opts},
+                                        "cables": cables})
+
+
+def cable(name: str, motor: str, bus_id: int, **extra: Any) -> dict[str, Any]:
+    limits = {"min_length_m": -0.2, "max_length_m": 0.2, "max_speed_m_s": 0.3, "max_tension_n": 60.0}
+    return {"name": name, "motor": motor, "bus_id": bus_id, "limits": limits, **extra}
+
+
+@contextmanager
+def rig(cfg: DeviceConfig, *, silent_at_start: tuple[str, int] | None = None) -> Iterator[
+        tuple[dji_can.DjiCanGroup, MotorEmulator]]:
+    keys = [(c.motor, c.bus_id) for c in cfg.cables]
+    loads = {(c.motor, c.bus_id): CableLoad(spool_radius_m=c.spool_radius_m, direction=c.direction)
+             for c in cfg.cables}
+    emulator = MotorEmulator(cfg.backends["dji_can"]["channel"], keys, loads=loads, seed=4)
+    if silent_at_start:
+        emulator.set_silent(silent_at_start)
+    try:
+        group = dji_can.create(cfg)
+        try:
+            yield group, emulator
+        finally:
+            group.close()
+    finally:
+        emulator.close()
+
+
+def run(group: dji_can.DjiCanGroup, seconds: float) -> GroupState:
+    end = time.monotonic() + seconds
+    state = group.poll(time.monotonic())
+    while time.monotonic() < end:
+        time.sleep(0.002)
+        state = group.poll(time.monotonic())
+    return state
+
+
+# --- device-file checks ----------------------------------------------------------------------------
+@pytest.mark.parametrize(("options", "field"), [
+    ({"loop_hz": 5}, "loop_hz"), ({"feedback_timeout_s": -1}, "feedback_timeout_s"),
+    ({"bitrat": 500000}, "bitrat"), ({"bitrate": 2_000_000}, "bitrate"),
+])
+def test_bad_options_name_the_field(options: dict[str, Any], field: str) -> None:
+    with pytest.raises(ConfigError, match=rf"backends\.dji_can\.{field}"):
+        dji_can.create(config([cable("a", "GM6020", 1)], **options))
+
+
+def test_gm6020_low_ids_and_c610_high_ids_on_one_bus_are_refused() -> None:
+    cfg = config([cable("left", "GM6020", 2), cable("right", "M2006", 7)])
+    with pytest.raises(ConfigError, match=r"left \(GM6020 id 2\).*right \(M2006/C610 id 7\)"):
+        dji_can.create(cfg)
+
+
+def test_two_motors_with_one_id_are_refused() -> None:
+    with pytest.raises(ConfigError, match="0x203"):
+        dji_can.create(config([cable("a", "M2006", 3), cable("b", "M2006", 3)]))
+
+
+def test_gm6020_id_8_is_refused() -> None:
+    with pytest.raises(ConfigError, match="1…7"):
+        dji_can.create(config([cable("a", "GM6020", 8)]))
+
+
+def test_cable_without_bus_id_is_refused() -> None:
+    with pytest.raises(ConfigError, match="bus_id"):
+        dji_can.create(config([{"name": "a", "motor": "M2006"}]))
+
+
+def test_unknown_interface_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="cannot open CAN"):
+        dji_can.create(config([cable("a", "M2006", 1)], interface="no_such_interface"))
+
+
+def test_project_device_files_pass_the_bus_checks() -> None:
+    files = [p for p in sorted(DEVICES.glob("*.yaml")) if "dji_can" in p.read_text()]
+    if not files:
+        pytest.skip("no device files with a dji_can section yet")
+    for path in files:
+        cfg = load_device_file(path)
+        dji_can.parse_options(cfg)
+        dji_can.check_bus(cfg)
+
+
+# --- cable units -----------------------------------------------------------------------------------
+@pytest.mark.parametrize(("motor", "radius_m", "direction"), [
+    ("GM6020", 0.005, 1), ("GM6020", 0.015, -1), ("M2006", 0.012, 1), ("M2006", 0.01, -1),
+])
+def test_length_and_tension_follow_the_spool(motor: str, radius_m: float, direction: int) -> None:
+    spec = GM6020 if motor == "GM6020" else M2006
+    cfg = config([cable("c", motor, 1, spool_radius_m=radius_m, direction=direction)])
+    with rig(cfg) as (group, emu):
+        group.activate()
+        start = run(group, 0.2).cables[0]
+        emu_start = emu.motor((motor, 1))
+        target = start.length_m - 0.06  # GM6020 on 5 mm: 1.9 turns; M2006: 20+ rotor turns
+        group.command([CableCommand(cable="c", mode=CableMode.POSITION, setpoint=target)])
+        end = run(group, 1.5).cables[0]
+        emu_end = emu.motor((motor, 1))
+        assert end.length_m == pytest.approx(target, abs=0.001)
+        moved_true_m = emu_end.length_m - emu_start.length_m
+        assert end.length_m - start.length_m == pytest.approx(moved_true_m, abs=2e-5)
+        assert emu_end.angle_rad * direction > 0  # pulling in turned the motor the configured way
+        # the current-based tension of a still spool is the cable's within friction / radius
+        assert abs(end.tension_n - emu_end.tension_n) <= spec.friction_nm / radius_m + 0.5
+        assert end.motor_current_a * direction > 0
+
+
+def test_contact_shows_as_a_rise_in_current_at_constant_speed() -> None:
+    cfg = config([cable("c", "GM6020", 1)])
+    with rig(cfg) as (group, emu):
+        group.activate()
+        group.command([CableCommand(cable="c", mode=CableMode.SPEED, setpoint=-0.01)])
+        run(group, 0.3)
+        free = [run(group, 0.01).cables[0].tension_n for _ in range(10)]
+        emu.set_resistance(("GM6020", 1), 8.0)
+        run(group, 0.3)
+        touching = [run(group, 0.01).cables[0].tension_n for _ in range(10)]
+        # the load's spring adds k·v·t over the 0.4 s between the two windows: 200 N/m · 0.004 m
+        rise_n = sum(touching) / 10 - sum(free) / 10 - 0.8
+        assert rise_n == pytest.approx(8.0, abs=1.5)
+
+
+# --- frames ----------------------------------------------------------------------------------------
+def test_commands_are_batched_one_frame_per_frame_id() -> None:
+    cfg = config([cable("a", "GM6020", 1), cable("b", "GM6020", 2), cable("c", "GM6020", 5)])
+    listener = can.Bus(interface="virtual", channel=cfg.backends["dji_can"]["channel"])
+    try:
+        with rig(cfg) as (group, _):
+            group.activate()
+            group.command([CableCommand(cable=n, mode=CableMode.FORCE, setpoint=5.0) for n in "abc"])
+            run(group, 0.05)
+            while listener.recv(timeout=0.0) is not None:
+                pass
+            run(group, 0.05)
+            commands = []
+            while (msg := listener.recv(timeout=0.0)) is not None:
+                if msg.arbitration_id in COMMAND_IDS:
+                    commands.append((msg.arbitration_id, decode_command(msg.data)))
+        assert {fid for fid, _ in commands} == {0x1FE, 0x2FE}
+        expected = round(5.0 * 0.015 / GM6020.torque_constant_nm_a / 3.0 * 16384)
+        for fid, words in commands:
+            assert words == ((expected, expected, 0, 0) if fid == 0x1FE else (expected, 0, 0, 0))
+        assert sum(fid == 0x1FE for fid, _ in commands) > 5
+    finally:
+        listener.shutdown()
+
+
+def test_close_leaves_the_motors_without_torque() -> None:
+    cfg = config([cable("a", "M2006", 1)])
+    listener = can.Bus(interface="virtual", channel=cfg.backends["dji_can"]["channel"])
+    try:
+        with rig(cfg) as (group, _):
+            group.activate()
+            group.command([CableCommand(cable="a", mode=CableMode.FORCE, setpoint=10.0)])
+            run(group, 0.05)
+        frames = []
+        while (msg := listener.recv(timeout=0.0)) is not None:
+            if msg.arbitration_id == 0x200:
+                frames.append(decode_command(msg.data))
+        assert frames[-2][0] > 0 and frames[-1] == (0, 0, 0, 0)
+    finally:
+        listener.shutdown()
+
+
+# --- silence ---------------------------------------------------------------------------------------
+def test_a_motor_silent_for_50_ms_faults_naming_it_and_recovers() -> None:
+    cfg = config([cable("left", "GM6020", 1), cable("right", "GM6020", 2, direction=-1)])
+    with rig(cfg) as (group, emu):
+        assert "feedback_timeout_s" not in cfg.backends["dji_can"]
+        assert dji_can.DjiCanOptions().feedback_timeout_s == 0.05  # the default is what runs here
+        group.activate()
+        assert run(group, 0.3).lifecycle is Lifecycle.ACTIVE
+        emu.set_silent(("GM6020", 2))
+        silenced = time.monotonic()
+        state = group.poll(time.monotonic())
+        while state.lifecycle is not Lifecycle.FAULT and time.monotonic() - silenced < 2.0:
+            time.sleep(0.002)
+            state = group.poll(time.monotonic())
+        assert state.lifecycle is Lifecycle.FAULT
+        assert time.monotonic() - silenced >= 0.05
+        assert "motor right (GM6020 id 2, feedback 0x206) silent for" in state.fault
+        assert state.modes == (CableMode.POSITION, CableMode.POSITION)  # hold: the other cable keeps still
+        with pytest.raises(DeviceFault, match="still silent: motor right"):
+            group.reset_fault()
+        emu.set_silent(("GM6020", 2), False)
+        run(group, 0.1)
+        group.reset_fault()
+        assert group.lifecycle is Lifecycle.INACTIVE
+        group.activate()
+        target = run(group, 0.05).cables[1].length_m - 0.01
+        group.command([CableCommand(cable="right", mode=CableMode.POSITION, setpoint=target)])
+        assert run(group, 1.0).cables[1].length_m == pytest.approx(target, abs=0.001)
+
+
+def test_a_motor_absent_at_start_up_is_a_fault_until_it_answers() -> None:
+    cfg = config([cable("left", "M2006", 1), cable("right", "M2006", 2)], startup_timeout_s=0.2)
+    with rig(cfg, silent_at_start=("M2006", 2)) as (group, emu):
+        state = group.poll(time.monotonic())
+        assert state.lifecycle is Lifecycle.FAULT
+        assert "no feedback from motor right (M2006 id 2, feedback 0x202)" in state.fault
+        emu.set_silent(("M2006", 2), False)
+        run(group, 0.1)
+        group.reset_fault()
+        group.activate()
+        assert run(group, 0.1).lifecycle is Lifecycle.ACTIVE
