@@ -1,0 +1,31 @@
+# The 3-cable SpiRob hanging under the drone (M2006 terminal, powered by the drone).
+name: drone_arm
+kind: cable_group
+description: 3-cable SpiRob under the drone, three M2006 motors through C610 drivers
+design: drone_arm
+backend: sim
+backends:
+  sim: {}
+  ideal: {}
+  dji_can: {interface: socketcan, channel: can0, bitrate: 1000000}
+cables:
+  - name: c1
+    motor: M2006
+    bus_id: 1
+    spool_radius_m: 0.01
+    limits: {min_length_m: -0.2, max_length_m: 0.05, max_speed_m_s: 0.2, max_tension_n: 60.0}
+  - name: c2
+    motor: M2006
+    bus_id: 2
+    spool_radius_m: 0.01
+    limits: {min_length_m: -0.2, max_length_m: 0.05, max_speed_m_s: 0.2, max_tension_n: 60.0}
+  - name: c3
+    motor: M2006
+    bus_id: 3
+    spool_radius_m: 0.01
+    limits: {min_length_m: -0.2, max_length_m: 0.05, max_speed_m_s: 0.2, max_tension_n: 60.0}
+# Under a drone, relaxing lets the arm uncurl and hang instead of holding a load it may drop badly.
+safe_action: relax
+watchdog_s: 0.5
+telemetry_hz: 200
+mount: drone

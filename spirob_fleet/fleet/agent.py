@@ -1,0 +1,314 @@
+"""`DeviceAgent`: one backend on one Zenoh session.
+
+It publishes telemetry on `…/state` at the device's rate, serves commands on `…/cmd` (answered with
+an ack or a typed error, see `fleet/ops.py`), publishes events on `…/event`, holds a liveliness token
+on `…/alive`, runs the driving client's watchdog and obeys the fleet's emergency stop. The backend is
+touched under one lock: by the telemetry loop and by the command callbacks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from spirob_fleet.cable.models import GroupState, Lifecycle
+from spirob_fleet.device_config import DeviceConfig
+from spirob_fleet.fleet import codec
+from spirob_fleet.fleet.events import Event, EventDetector
+from spirob_fleet.fleet.keys import FleetKeys
+from spirob_fleet.fleet.ops import OpHandler
+from spirob_fleet.fleet.watchdog import Watchdog
+
+log = logging.getLogger(__name__)
+
+RecorderFactory = Callable[[str, str, Any], Any]
+"""recorder_factory(run_dir, recording_id, group_info) → object with .state(), .event(), .close()."""
+
+SLEEP_SPIN_S = 0.004
+"""Below this, wait with time.sleep (precise); above it, with the stop event (responsive)."""
+
+
+class DeviceAgent:
+    """Serve one device on the fleet's Zenoh network until `close()`.
+
+    The agent owns `backend` (it closes it); the caller owns `session` (it closes it after the agent).
+    """
+
+    def __init__(
+        self,
+        config: DeviceConfig,
+        backend: Any,
+        session: Any,
+        *,
+        keys: FleetKeys | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        wall_clock: Callable[[], float] = time.time,
+        recorder_factory: RecorderFactory | None = None,
+        telemetry_hz: float | None = None,
+    ) -> None:
+        self.config = config
+        self.backend = backend
+        self.keys = keys or FleetKeys()
+        self.name = config.name
+        self._session = session
+        self._clock = clock
+        self._wall = wall_clock
+        self._t0 = clock()
+        self._hz = telemetry_hz or config.telemetry_hz
+        self._lock = threading.RLock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._declared: list[Any] = []
+        self.watchdog = Watchdog(config.watchdog_s)
+        self.is_group = hasattr(backend, "command")
+        self.detector = EventDetector(backend.info) if self.is_group else None
+        self.estop_reason: str | None = None
+        self.recorder: Any = None
+        self.recorder_factory = recorder_factory
+        self.latest: Any = None
+        self.seq = 0
+        self.overruns = 0
+        self._ops = OpHandler(self)
+        self._event_pub: Any = None
+
+    # --- lifecycle of the agent itself ---------------------------------------------------------------
+    def start(self) -> DeviceAgent:
+        """Declare publishers, queryable, subscribers and the liveliness token; start the loop."""
+        import zenoh
+
+        s, k = self._session, self.keys
+        self._state_pub = s.declare_publisher(
+            k.state(self.name), congestion_control=zenoh.CongestionControl.DROP
+        )
+        self._event_pub = s.declare_publisher(
+            k.event(self.name),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            reliability=zenoh.Reliability.RELIABLE,
+        )
+        self._pose_pub = None
+        if not self.is_group:
+            self._pose_pub = s.declare_publisher(
+                k.pose(self.name), congestion_control=zenoh.CongestionControl.DROP
+            )
+        self._declared = [self._state_pub, self._event_pub]
+        if self._pose_pub is not None:
+            self._declared.append(self._pose_pub)
+        with self._lock:
+            self.latest = self._poll_locked()
+        self._declared.append(s.declare_queryable(k.cmd(self.name), self._on_query))
+        self._declared.append(s.declare_subscriber(k.estop, self._on_estop))
+        if self.config.mount and hasattr(self.backend, "set_mount_pose"):
+            self._declared.append(s.declare_subscriber(k.pose(self.config.mount), self._on_mount_pose))
+        self._thread = threading.Thread(target=self._loop, name=f"agent-{self.name}")
+        self._thread.start()
+        self._declared.append(s.liveliness().declare_token(k.alive(self.name)))
+        return self
+
+    def close(self) -> None:
+        """Stop the loop, undeclare everything, close the recorder and the backend (safe state first)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+        for entity in reversed(self._declared):
+            try:
+                entity.undeclare()
+            except Exception:  # the session may already be closed
+                log.debug("undeclare failed", exc_info=True)
+        self._declared = []
+        with self._lock:
+            if self.recorder is not None:
+                self.recorder.close()
+                self.recorder = None
+            try:
+                self.backend.make_safe()
+            finally:
+                self.backend.close()
+
+    def __enter__(self) -> DeviceAgent:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Block until the agent is closed (or the timeout passes); True if it stopped."""
+        return self._stop.wait(timeout_s)
+
+    # --- the device clock ---------------------------------------------------------------------------
+    def now_s(self) -> float:
+        """The device clock: seconds since the agent started."""
+        return self._clock() - self._t0
+
+    # --- telemetry loop ----------------------------------------------------------------------------
+    def _poll_locked(self) -> Any:
+        now = self.now_s()
+        state = self.backend.poll(now)
+        if self.estop_reason is not None:
+            state = dataclasses.replace(
+                state, lifecycle=Lifecycle.FAULT, fault=f"emergency stop: {self.estop_reason}"
+            )
+        return state
+
+    def _loop(self) -> None:
+        period = 1.0 / self._hz
+        next_t = self._clock()
+        while not self._stop.is_set():
+            try:
+                self._tick()
+            except Exception as exc:  # a backend bug must not kill telemetry silently
+                log.exception("agent %s: tick failed", self.name)
+                self.publish_event(Event("fault", f"agent loop error: {exc!r}", {}))
+                self._stop.wait(0.1)
+            next_t += period
+            delay = next_t - self._clock()
+            if delay > SLEEP_SPIN_S:
+                self._stop.wait(delay)
+            elif delay > 0:
+                time.sleep(delay)
+            elif delay < -10 * period:
+                self.overruns += 1
+                next_t = self._clock()
+
+    def _tick(self) -> None:
+        events: list[Event] = []
+        with self._lock:
+            now = self.now_s()
+            if self.watchdog.expired(now):
+                self.backend.deactivate()
+                events.append(
+                    Event(
+                        "watchdog",
+                        f"no command or keep-alive for {self.watchdog.timeout_s:g} s: "
+                        f"safe state ({self.config.safe_action.value}), inactive",
+                        {"watchdog_s": self.watchdog.timeout_s, "safe_action": self.config.safe_action.value},
+                    )
+                )
+            state = self._poll_locked()
+            self.latest = state
+            if self.detector is not None:
+                events += self.detector.update(state)
+            else:
+                events += self._mount_events(state)
+            seq = self.seq
+            self.seq += 1
+        wall = self._wall()
+        if isinstance(state, GroupState):
+            self._state_pub.put(codec.encode_state(state, seq, wall))
+        else:
+            self._state_pub.put(codec.encode_json({"seq": seq, "wall_s": wall, **state.to_dict()}))
+            self._pose_pub.put(
+                codec.encode_json(
+                    {
+                        "frame": "enu",
+                        "position_m": list(state.position_m),
+                        "quat_wxyz": list(state.quat_wxyz),
+                        "stamp_s": state.stamp_s,
+                    }
+                )
+            )
+        recorder = self.recorder
+        if recorder is not None:
+            try:
+                recorder.state(state, wall)
+            except Exception as exc:
+                self._drop_recorder(exc)
+        for event in events:
+            self.publish_event(event)
+
+    _prev_mount: Any = None
+
+    def _mount_events(self, state: Any) -> list[Event]:
+        prev, self._prev_mount = self._prev_mount, state
+        if prev is None:
+            return []
+        events = []
+        if prev.lifecycle is not state.lifecycle:
+            events.append(
+                Event(
+                    "lifecycle",
+                    f"{prev.lifecycle.value} → {state.lifecycle.value}",
+                    {"from": prev.lifecycle.value, "to": state.lifecycle.value},
+                )
+            )
+        if prev.moving and not state.moving:
+            events.append(
+                Event(
+                    "arrived",
+                    f"at {[round(x, 4) for x in state.position_m]} m",
+                    {"position_m": list(state.position_m)},
+                )
+            )
+        if state.fault and prev.fault != state.fault:
+            events.append(Event("fault", state.fault, {"fault": state.fault}))
+        return events
+
+    def _drop_recorder(self, exc: Exception) -> None:
+        log.warning("agent %s: recorder failed, recording stopped: %r", self.name, exc)
+        with self._lock:
+            recorder, self.recorder = self.recorder, None
+        if recorder is not None:
+            try:
+                recorder.close()
+            except Exception:
+                log.debug("recorder close failed", exc_info=True)
+        self.publish_event(Event("recorder_error", f"recording stopped: {exc!r}", {}))
+
+    # --- events ------------------------------------------------------------------------------------
+    def publish_event(self, event: Event) -> None:
+        """Publish an event on `…/event` (and hand it to the recorder)."""
+        wall = self._wall()
+        payload = {
+            "device": self.name,
+            "kind": event.kind,
+            "message": event.message,
+            "stamp_s": self.now_s(),
+            "wall_s": wall,
+            "data": event.data,
+        }
+        if self._event_pub is not None:
+            self._event_pub.put(codec.encode_json(payload))
+        recorder = self.recorder
+        if recorder is not None and event.kind != "recorder_error":
+            try:
+                recorder.event(event.kind, event.message, wall, event.data)
+            except Exception as exc:
+                self._drop_recorder(exc)
+
+    # --- Zenoh callbacks ---------------------------------------------------------------------------
+    def _on_query(self, query: Any) -> None:
+        raw = query.payload.to_bytes() if query.payload is not None else b""
+        ok, payload, events = self._ops.handle(raw)
+        if ok:
+            query.reply(query.key_expr, payload)
+        else:
+            query.reply_err(payload)
+        for event in events:
+            self.publish_event(event)
+
+    def _on_estop(self, sample: Any) -> None:
+        try:
+            reason = str(codec.decode_json(sample.payload.to_bytes()).get("reason") or "no reason given")
+        except ValueError:
+            reason = sample.payload.to_bytes().decode(errors="replace") or "no reason given"
+        with self._lock:
+            self.estop_reason = reason
+            self.watchdog.disarm()
+            self.backend.make_safe()
+            if self.backend.lifecycle is not Lifecycle.FAULT:
+                self.backend.deactivate()
+        self.publish_event(Event("estop", f"emergency stop: {reason}", {"reason": reason}))
+
+    def _on_mount_pose(self, sample: Any) -> None:
+        try:
+            pose = codec.decode_json(sample.payload.to_bytes())
+            position, quat = pose["position_m"], pose["quat_wxyz"]
+        except (ValueError, KeyError) as exc:
+            log.warning("agent %s: bad pose from %s: %r", self.name, self.config.mount, exc)
+            return
+        with self._lock:
+            self.backend.set_mount_pose(tuple(position), tuple(quat))

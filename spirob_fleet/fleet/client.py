@@ -1,0 +1,340 @@
+"""`FleetClient`: what the mission engine and the CLI use to see and drive the fleet.
+
+It discovers devices by their liveliness tokens, keeps the latest state of each (and counts lost
+samples from their sequence numbers), sends commands and waits for their acks (raising the typed
+error an agent answers with), fans events out to handlers, keeps driven devices' watchdogs fed,
+and can stop the whole fleet.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import threading
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import Any
+
+from spirob_fleet.errors import DeviceTimeout, UnknownDevice
+from spirob_fleet.fleet import codec
+from spirob_fleet.fleet.keys import FleetKeys
+from spirob_fleet.fleet.network import FleetNetwork, open_session
+
+KEEPALIVE_PERIOD_S = 0.1
+RESYNC_PERIOD_S = 1.0
+
+
+@dataclass(slots=True)
+class TelemetryStats:
+    """Samples received from one device and samples missing from its sequence."""
+
+    received: int = 0
+    lost: int = 0
+    first_seq: int | None = None
+    last_seq: int | None = None
+    first_rx_s: float = 0.0
+    last_rx_s: float = 0.0
+
+
+class FleetClient:
+    """A view of a fleet on a Zenoh session (the session is closed here only if `connect` opened it)."""
+
+    def __init__(self, session: Any, *, keys: FleetKeys | None = None, owns_session: bool = False) -> None:
+        self.keys = keys or FleetKeys()
+        self._session = session
+        self._owns = owns_session
+        self._cond = threading.Condition()
+        self.alive: dict[str, float] = {}
+        self.departed: dict[str, float] = {}
+        self.latest: dict[str, codec.StateSample] = {}
+        self.stats: dict[str, TelemetryStats] = {}
+        self.events: collections.deque[tuple[int, dict[str, Any]]] = collections.deque(maxlen=1000)
+        self.event_count = 0
+        """Number of events received so far (pass it as `since` to wait_for_event)."""
+        self._event_handlers: list[Callable[[dict[str, Any]], None]] = []
+        self._alive_handlers: list[Callable[[str, bool, float], None]] = []
+        self._queriers: dict[tuple[str, float], Any] = {}
+        self._qlock = threading.Lock()
+        self._keepalive: set[str] = set()
+        self._stop = threading.Event()
+        k = self.keys
+        self._subs = [
+            session.liveliness().declare_subscriber(k.all("alive"), self._on_alive),
+            session.declare_subscriber(k.all("state"), self._on_state),
+            session.declare_subscriber(k.all("event"), self._on_event),
+        ]
+        self._fetch_alive()
+        self._background = threading.Thread(target=self._background_loop, name="fleet-client")
+        self._background.start()
+
+    def _fetch_alive(self, timeout_s: float = 2.0) -> None:
+        # Seen through a router in client mode, a liveliness subscriber's history sometimes misses
+        # tokens, and a liveliness get just after a history subscriber answers nothing (zenoh-python
+        # 1.10). So: a subscriber without history for changes, a get for the present, and a get every
+        # RESYNC_PERIOD_S that adds any device still missed (it never removes one: only a token's
+        # deletion does).
+        started = time.perf_counter()
+        for reply in self._session.liveliness().get(self.keys.all("alive"), timeout=timeout_s):
+            if reply.ok is None:
+                continue
+            device = self.keys.device_of(str(reply.ok.key_expr))
+            with self._cond:
+                if device in self.alive or self.departed.get(device, 0.0) > started:
+                    continue
+                self.alive[device] = time.perf_counter()
+                self._cond.notify_all()
+            for handler in list(self._alive_handlers):
+                handler(device, True, self.alive[device])
+
+    @classmethod
+    def connect(cls, network: FleetNetwork) -> FleetClient:
+        """Open a session for `network` and a client that closes it."""
+        session = open_session(network)
+        try:
+            return cls(session, keys=FleetKeys(network.fleet), owns_session=True)
+        except Exception:
+            session.close()
+            raise
+
+    def close(self) -> None:
+        """Stop keep-alives, undeclare subscribers (and close the session if this client opened it)."""
+        self._stop.set()
+        if self._background.is_alive():
+            self._background.join()
+        for entity in [*self._subs, *self._queriers.values()]:
+            with contextlib.suppress(Exception):
+                entity.undeclare()
+        self._subs, self._queriers = [], {}
+        if self._owns:
+            self._session.close()
+
+    def __enter__(self) -> FleetClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- callbacks ---------------------------------------------------------------------------------
+    def _on_alive(self, sample: Any) -> None:
+        import zenoh
+
+        now = time.perf_counter()
+        device = self.keys.device_of(str(sample.key_expr))
+        up = sample.kind is zenoh.SampleKind.PUT
+        with self._cond:
+            if up:
+                self.alive[device] = now
+                self.departed.pop(device, None)
+            else:
+                self.alive.pop(device, None)
+                self.departed[device] = now
+            self._cond.notify_all()
+        for handler in list(self._alive_handlers):
+            handler(device, up, now)
+
+    def _on_state(self, sample: Any) -> None:
+        now = time.perf_counter()
+        device = self.keys.device_of(str(sample.key_expr))
+        seq, wall_s, state = codec.decode_state(sample.payload.to_bytes())
+        with self._cond:
+            st = self.stats.get(device)
+            if st is None:
+                st = self.stats[device] = TelemetryStats(first_seq=seq, first_rx_s=now)
+            elif st.last_seq is not None and seq > st.last_seq + 1:
+                st.lost += seq - st.last_seq - 1
+            st.received += 1
+            st.last_seq = seq
+            st.last_rx_s = now
+            self.latest[device] = codec.StateSample(device, seq, wall_s, state)
+            self._cond.notify_all()
+
+    def _on_event(self, sample: Any) -> None:
+        event = codec.decode_json(sample.payload.to_bytes())
+        with self._cond:
+            self.events.append((self.event_count, event))
+            self.event_count += 1
+            self._cond.notify_all()
+        for handler in list(self._event_handlers):
+            handler(event)
+
+    # --- discovery and state -----------------------------------------------------------------------
+    def devices(self) -> list[str]:
+        """Names of the devices alive now."""
+        with self._cond:
+            return sorted(self.alive)
+
+    def on_alive(self, handler: Callable[[str, bool, float], None]) -> None:
+        """Call handler(device, alive, perf_counter_s) when a device appears or disappears."""
+        self._alive_handlers.append(handler)
+
+    def on_event(self, handler: Callable[[dict[str, Any]], None]) -> None:
+        """Call handler(event) for every event of every device (on a Zenoh thread: keep it short)."""
+        self._event_handlers.append(handler)
+
+    def wait_until(self, predicate: Callable[[], bool], timeout_s: float, what: str) -> None:
+        """Wait until predicate() (checked under the client's lock on every update) or raise DeviceTimeout."""
+        deadline = time.monotonic() + timeout_s
+        with self._cond:
+            while not predicate():
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise DeviceTimeout(
+                        f"timed out after {timeout_s:g} s waiting for {what}",
+                        hint="are the agents running and connected to the same router?",
+                    )
+                self._cond.wait(left)
+
+    def wait_for_devices(self, names: Iterable[str], timeout_s: float = 10.0) -> None:
+        """Wait until every named device is alive and has sent telemetry."""
+        names = list(names)
+        self.wait_until(
+            lambda: all(n in self.alive and n in self.latest for n in names),
+            timeout_s,
+            f"devices {names} (alive: {sorted(self.alive)})",
+        )
+
+    def state(self, device: str) -> Any:
+        """The latest state of a device (GroupState or MountState); UnknownDevice if none arrived."""
+        with self._cond:
+            sample = self.latest.get(device)
+        if sample is None:
+            raise UnknownDevice(
+                f"no telemetry from {device!r} (alive: {self.devices()})",
+                device=device,
+                hint="start its agent, or check the fleet name",
+            )
+        return sample.state
+
+    def wait_for_state(
+        self, device: str, predicate: Callable[[Any], bool], timeout_s: float, what: str = ""
+    ) -> Any:
+        """Wait for a state of `device` that satisfies predicate; return it."""
+
+        def ok() -> bool:
+            sample = self.latest.get(device)
+            return sample is not None and predicate(sample.state)
+
+        self.wait_until(ok, timeout_s, what or f"a state of {device}")
+        return self.latest[device].state
+
+    def wait_for_event(
+        self, device: str | None, kind: str, timeout_s: float, since: int = 0
+    ) -> dict[str, Any]:
+        """Wait for an event of `kind` (from `device`, or any) numbered >= since (see `event_count`)."""
+        found: list[dict[str, Any]] = []
+
+        def ok() -> bool:
+            for number, event in self.events:
+                if (
+                    number >= since
+                    and event["kind"] == kind
+                    and (device is None or event["device"] == device)
+                ):
+                    found.append(event)
+                    return True
+            return False
+
+        self.wait_until(ok, timeout_s, f"a {kind!r} event from {device or 'any device'}")
+        return found[0]
+
+    # --- commands ----------------------------------------------------------------------------------
+    def command(self, device: str, op: str, *, timeout_s: float = 2.0, **args: Any) -> dict[str, Any]:
+        """Send one command and wait for its ack; returns the ack's result or raises the typed error."""
+        import zenoh
+
+        payload = codec.encode_json({"op": op, **args})
+        with self._qlock:
+            querier = self._queriers.get((device, timeout_s))
+            if querier is None:
+                querier = self._session.declare_querier(
+                    self.keys.cmd(device), target=zenoh.QueryTarget.ALL, timeout=timeout_s
+                )
+                self._queriers[(device, timeout_s)] = querier
+        replies = querier.get(payload=payload)
+        for reply in replies:
+            if reply.ok is not None:
+                return codec.decode_json(reply.ok.payload.to_bytes())["result"]
+            codec.raise_error(reply.err.payload.to_bytes(), device)
+        if device not in self.alive:
+            raise UnknownDevice(
+                f"no device {device!r} in fleet {self.keys.fleet!r} (alive: {self.devices()})",
+                device=device,
+                hint="check the name with `spirob-fleet status`",
+            )
+        raise DeviceTimeout(f"{device} did not answer {op!r} in {timeout_s:g} s")
+
+    def activate(self, device: str) -> dict[str, Any]:
+        """configured/inactive → active."""
+        return self.command(device, "activate")
+
+    def deactivate(self, device: str) -> dict[str, Any]:
+        """active → inactive (safe state)."""
+        return self.command(device, "deactivate")
+
+    def reset(self, device: str) -> dict[str, Any]:
+        """Clear a fault or a latched emergency stop."""
+        return self.command(device, "reset")
+
+    def safe(self, device: str, action: str | None = None) -> dict[str, Any]:
+        """Put the device in its safe state (or the one given: hold / relax)."""
+        return self.command(device, "safe", action=action)
+
+    def set_cables(self, device: str, commands: list[dict[str, Any]]) -> dict[str, Any]:
+        """Set several cables at once: [{"cable", "mode", "setpoint"}, …] (all or none)."""
+        return self.command(device, "cables", commands=commands)
+
+    def set_cable(self, device: str, cable: str | int, mode: str, setpoint: float = 0.0) -> dict[str, Any]:
+        """Set one cable's mode and setpoint (m, m/s or N by mode)."""
+        return self.set_cables(device, [{"cable": cable, "mode": mode, "setpoint": setpoint}])
+
+    def move(
+        self,
+        device: str,
+        position_m: list[float],
+        quat_wxyz: list[float] | None = None,
+        speed_m_s: float | None = None,
+    ) -> dict[str, Any]:
+        """Move a pose mount; returns {"duration_s"}."""
+        return self.command(device, "move", position_m=position_m, quat_wxyz=quat_wxyz, speed_m_s=speed_m_s)
+
+    def info(self, device: str) -> dict[str, Any]:
+        """The device's description: cables and limits, watchdog, ops, scene ops."""
+        return self.command(device, "info")
+
+    def set_contact_threshold(self, device: str, current_a: float | None, cable: str | None = None) -> dict:
+        """Contact events when a motor current exceeds current_a (None: off)."""
+        return self.command(device, "contact_threshold", current_a=current_a, cable=cable)
+
+    # --- keep-alive and emergency stop --------------------------------------------------------------
+    def drive(self, *devices: str) -> None:
+        """Keep these devices' watchdogs fed (a keep-alive every 0.1 s) until `release`."""
+        self._keepalive.update(devices)
+
+    def release(self, *devices: str) -> None:
+        """Stop feeding these devices' watchdogs (all when none given)."""
+        if devices:
+            self._keepalive.difference_update(devices)
+        else:
+            self._keepalive.clear()
+
+    def _background_loop(self) -> None:
+        next_sync = time.monotonic() + RESYNC_PERIOD_S
+        while not self._stop.wait(KEEPALIVE_PERIOD_S):
+            for device in list(self._keepalive):
+                with contextlib.suppress(Exception):  # a silent device is the watchdog's business
+                    self.command(device, "keepalive", timeout_s=KEEPALIVE_PERIOD_S)
+            if time.monotonic() >= next_sync:
+                next_sync += RESYNC_PERIOD_S
+                with contextlib.suppress(Exception):
+                    self._fetch_alive(timeout_s=0.5)
+
+    def estop(self, reason: str = "emergency stop") -> None:
+        """Stop every device of the fleet: safe state, fault latched until each is reset."""
+        import zenoh
+
+        self._session.put(
+            self.keys.estop,
+            codec.encode_json({"reason": reason, "wall_s": time.time()}),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        )

@@ -1,0 +1,166 @@
+"""Payloads on the fleet's keys.
+
+Telemetry (`…/state`, up to 1 kHz) of a cable group is a little-endian struct, because it is the one
+hot path (`benchmarks/fleet_latency.py` measures it against JSON):
+
+    header  '<cBBBIdd'  magic b'S', version 1, lifecycle index, cable count n, seq (uint32),
+                        stamp_s (device clock), wall_s (agent's time.time() when sent)
+    then    'B'·n        mode index of each cable
+    then    'd'·6n       per cable: setpoint, length_m, speed_m_s, tension_n, motor_current_a, motor_temp_c
+    then    utf-8        fault text (absent when there is no fault)
+
+Lifecycle and mode indices follow the order of `LIFECYCLES` and `MODES` below. Everything else
+(commands, acks, errors, events, mount state and pose) is JSON: low rate, easy to read.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from dataclasses import dataclass
+from typing import Any
+
+from spirob_fleet.cable.models import CableMode, CableReading, GroupState, Lifecycle
+from spirob_fleet.errors import COMMAND_ERRORS, CommandError
+
+LIFECYCLES: tuple[Lifecycle, ...] = tuple(Lifecycle)
+MODES: tuple[CableMode, ...] = tuple(CableMode)
+_LIFECYCLE_INDEX = {v: i for i, v in enumerate(LIFECYCLES)}
+_MODE_INDEX = {v: i for i, v in enumerate(MODES)}
+_HEADER = struct.Struct("<cBBBIdd")
+_MAGIC = b"S"
+_VERSION = 1
+_BODY: dict[int, struct.Struct] = {}
+
+
+class NotSupported(CommandError):
+    """The device's backend has no such operation (e.g. scene edits on a hardware backend)."""
+
+    code = "not_supported"
+
+
+FLEET_ERRORS: dict[str, type[CommandError]] = {**COMMAND_ERRORS, NotSupported.code: NotSupported}
+"""Command errors by code, including the fleet's own (ask the lead to move NotSupported to errors.py)."""
+
+
+@dataclass(frozen=True, slots=True)
+class StateSample:
+    """One decoded telemetry sample: its device, sequence number, agent send time and the state."""
+
+    device: str
+    seq: int
+    wall_s: float
+    state: Any  # GroupState for a cable group, MountState for a pose mount
+
+
+def _body(n: int) -> struct.Struct:
+    body = _BODY.get(n)
+    if body is None:
+        body = _BODY[n] = struct.Struct("<" + "B" * n + "d" * (6 * n))
+    return body
+
+
+def encode_state(state: GroupState, seq: int, wall_s: float) -> bytes:
+    """The binary telemetry payload of one cable-group state."""
+    n = len(state.cables)
+    values: list[float] = []
+    for sp, c in zip(state.setpoints, state.cables, strict=True):
+        values += (sp, c.length_m, c.speed_m_s, c.tension_n, c.motor_current_a, c.motor_temp_c)
+    head = _HEADER.pack(
+        _MAGIC, _VERSION, _LIFECYCLE_INDEX[state.lifecycle], n, seq & 0xFFFFFFFF, state.stamp_s, wall_s
+    )
+    body = _body(n).pack(*(_MODE_INDEX[m] for m in state.modes), *values)
+    return head + body + (state.fault.encode() if state.fault else b"")
+
+
+def decode_state(payload: bytes) -> tuple[int, float, Any]:
+    """(seq, wall_s, state) from a telemetry payload: binary for cable groups, JSON for mounts."""
+    if payload[:1] == b"{":
+        data = json.loads(payload)
+        from spirob_fleet.backends.mount_sim import MountState
+
+        return int(data.pop("seq")), float(data.pop("wall_s")), MountState.from_dict(data)
+    magic, version, life, n, seq, stamp_s, wall_s = _HEADER.unpack_from(payload)
+    if magic != _MAGIC or version != _VERSION:
+        raise ValueError(f"not a spirob state payload (magic {magic!r}, version {version})")
+    body = _body(n)
+    fields = body.unpack_from(payload, _HEADER.size)
+    fault_bytes = payload[_HEADER.size + body.size :]
+    values = fields[n:]
+    cables = tuple(CableReading(*values[6 * i + 1 : 6 * i + 6]) for i in range(n))
+    state = GroupState(
+        stamp_s=stamp_s,
+        lifecycle=LIFECYCLES[life],
+        modes=tuple(MODES[m] for m in fields[:n]),
+        setpoints=tuple(values[6 * i] for i in range(n)),
+        cables=cables,
+        fault=bytes(fault_bytes).decode() if fault_bytes else None,
+    )
+    return seq, wall_s, state
+
+
+def state_to_dict(state: GroupState) -> dict[str, Any]:
+    """A JSON-friendly view of a cable-group state (NaN temperatures become null)."""
+
+    def num(x: float) -> float | None:
+        return None if x != x else x
+
+    return {
+        "stamp_s": state.stamp_s,
+        "lifecycle": state.lifecycle.value,
+        "modes": [m.value for m in state.modes],
+        "setpoints": list(state.setpoints),
+        "cables": [
+            {
+                "length_m": c.length_m,
+                "speed_m_s": c.speed_m_s,
+                "tension_n": c.tension_n,
+                "motor_current_a": c.motor_current_a,
+                "motor_temp_c": num(c.motor_temp_c),
+            }
+            for c in state.cables
+        ],
+        "fault": state.fault,
+    }
+
+
+def encode_state_json(state: GroupState, seq: int, wall_s: float) -> bytes:
+    """The same state as JSON (for comparison in the benchmark and for `status --json`)."""
+    return json.dumps({"seq": seq, "wall_s": wall_s, **state_to_dict(state)}).encode()
+
+
+def encode_json(data: dict[str, Any]) -> bytes:
+    """A JSON payload (commands, acks, errors, events, poses)."""
+    return json.dumps(data, separators=(",", ":")).encode()
+
+
+def decode_json(payload: bytes) -> dict[str, Any]:
+    """A JSON object payload; ValueError if it is not one."""
+    data = json.loads(payload)
+    if not isinstance(data, dict):
+        raise ValueError(f"expected a JSON object, got {type(data).__name__}")
+    return data
+
+
+def error_payload(exc: CommandError, op: str | None) -> bytes:
+    """The error reply of a refused command."""
+    return encode_json(
+        {
+            "ok": False,
+            "code": exc.code,
+            "message": exc.message,
+            "hint": exc.hint,
+            "device": exc.device,
+            "op": op,
+        }
+    )
+
+
+def raise_error(payload: bytes, device: str) -> None:
+    """Raise the typed CommandError an error reply carries."""
+    try:
+        data = decode_json(payload)
+    except ValueError:
+        raise CommandError(f"{device}: {bytes(payload).decode(errors='replace')}", device=device) from None
+    cls = FLEET_ERRORS.get(str(data.get("code")), CommandError)
+    raise cls(str(data.get("message")), device=data.get("device") or device, hint=data.get("hint"))
