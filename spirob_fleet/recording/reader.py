@@ -160,7 +160,7 @@ class RrdFile:
 
     def events(self, content: str | list[str]) -> list[Event]:
         """TextLog events (with kind/data_json or step fields) of the matching entities, by wall time."""
-        out: list[Event] = []
+        out: list[tuple[float, float, Event]] = []
         for entity, rb in self.batches(content, is_static=False):
             names = rb.schema.names
             if "TextLog:text" not in names:
@@ -170,6 +170,7 @@ class RrdFile:
                                                                   "log_time")}
             wall = _ns_to_s(rb.column(paths.WALL_TIMELINE)) if paths.WALL_TIMELINE in names else None
             dev = _ns_to_s(rb.column(paths.DEVICE_TIMELINE)) if paths.DEVICE_TIMELINE in names else None
+            logged = _ns_to_s(rb.column("log_time")) if "log_time" in names else np.zeros(len(rb))
             for i in range(len(rb)):
                 extra = {k: _first(v[i]) for k, v in cols.items() if not k.startswith("TextLog:")}
                 data = json.loads(extra.pop("data_json", None) or "{}")
@@ -177,13 +178,14 @@ class RrdFile:
                     if key in extra:
                         extra[key.removesuffix("_json")] = json.loads(extra.pop(key) or "null")
                 data.update({k: v for k, v in extra.items() if k != "kind"})
-                out.append(Event(
+                event = Event(
                     entity=entity, wall_s=float(wall[i]) if wall is not None else float("nan"),
                     device_s=None if dev is None or np.isnan(dev[i]) else float(dev[i]),
                     kind=str(extra.get("kind") or extra.get("event") or "log"),
                     text=str(_first(cols["TextLog:text"][i]) or ""),
                     level=str(_first(cols.get("TextLog:level", [None] * len(rb))[i]) or "INFO"),
                     data=data,
-                ))
-        out.sort(key=lambda e: e.wall_s)
-        return out
+                )
+                out.append((event.wall_s, float(logged[i]), event))
+        out.sort(key=lambda x: (x[0], x[1]))  # same wall time: in the order they were logged
+        return [e for _, _, e in out]
