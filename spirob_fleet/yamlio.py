@@ -24,6 +24,8 @@ def _node_line(node: yaml.Node | None, loc: tuple[Any, ...]) -> int | None:
                     found = v_node
                     line = k_node.start_mark.line + 1
                     break
+            if found is None and isinstance(key, str):
+                continue  # a tagged-union member's tag (e.g. the step type), not a key of the file
             node = found
         elif isinstance(node, yaml.SequenceNode) and isinstance(key, int) and key < len(node.value):
             node = node.value[key]

@@ -6,6 +6,7 @@
     spirob/<fleet>/<device>/alive   liveliness token
     spirob/<fleet>/<device>/pose    pose of a mount (drone, rigid arm) for the devices it carries
     spirob/<fleet>/estop            fleet-wide emergency stop
+    spirob/<fleet>/mission/control  the running mission: pause, resume, abort, status
 """
 
 from __future__ import annotations
@@ -59,6 +60,11 @@ class FleetKeys:
     @property
     def estop(self) -> str:
         return f"{self.prefix}/estop"
+
+    @property
+    def mission_control(self) -> str:
+        """Queryable of the running mission engine: pause, resume, abort, status."""
+        return f"{self.prefix}/mission/control"
 
     def all(self, leaf: str) -> str:
         """Wildcard over every device's `leaf`, e.g. all('alive')."""

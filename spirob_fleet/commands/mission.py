@@ -1,0 +1,200 @@
+"""`spirob-fleet mission run|validate|schema|pause|resume|abort`."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from spirob_fleet.errors import ConfigError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add `mission` to the CLI."""
+    from spirob_fleet.commands.fleet import _add_network
+
+    p = sub.add_parser("mission", help="run, validate and control missions")
+    msub = p.add_subparsers(dest="mission_command", metavar="ACTION", required=True)
+
+    run = msub.add_parser("run", help="run a mission file against the fleet")
+    run.add_argument("file", type=Path)
+    run.add_argument("--dry-run", action="store_true", help="validate and check the devices, move nothing")
+    run.add_argument(
+        "--local",
+        action="store_true",
+        help="run the devices in this process (simulated time) instead of the live fleet",
+    )
+    run.add_argument("--devices", type=Path, default=Path("devices"), help="device files (with --local)")
+    run.add_argument("--backend", help="with --local: backend for every cable group (default: the files')")
+    run.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where the run folder goes")
+    run.add_argument("--preflight-timeout-s", type=float, default=10.0)
+    run.add_argument("--quiet", action="store_true", help="no progress lines")
+    _add_network(run)
+    run.set_defaults(func=_run)
+
+    val = msub.add_parser("validate", help="check mission files; errors name file, line and field")
+    val.add_argument("files", type=Path, nargs="+")
+    val.set_defaults(func=_validate)
+
+    schema = msub.add_parser("schema", help="print (or write) the JSON Schema of mission files")
+    schema.add_argument("--out", type=Path)
+    schema.set_defaults(func=_schema)
+
+    for op in ("pause", "resume", "abort", "status"):
+        c = msub.add_parser(op, help=f"{op} the running mission")
+        c.add_argument("--reason", help="why (abort)")
+        _add_network(c)
+        c.set_defaults(func=_control, op=op)
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from spirob_fleet.mission.build import check_buildable
+    from spirob_fleet.mission.spec import load_mission
+
+    for path in args.files:
+        spec = load_mission(path)
+        check_buildable(spec.steps)
+        devices = ", ".join(spec.devices())
+        print(f"{path}: ok — mission {spec.name!r}, {len(spec.steps)} steps, devices: {devices}")
+    return 0
+
+
+def _schema(args: argparse.Namespace) -> int:
+    from spirob_fleet.mission.spec import mission_json_schema, write_json_schema
+
+    if args.out:
+        print(f"wrote {write_json_schema(args.out)}")
+    else:
+        print(json.dumps(mission_json_schema(), indent=2))
+    return 0
+
+
+def _control(args: argparse.Namespace) -> int:
+    from spirob_fleet.commands.fleet import network_from_args
+    from spirob_fleet.fleet.keys import FleetKeys
+    from spirob_fleet.fleet.network import open_session
+    from spirob_fleet.mission.control import send_control
+
+    network = network_from_args(args)
+    session = open_session(network)
+    try:
+        answer = send_control(session, FleetKeys(network.fleet), args.op, reason=args.reason)
+    finally:
+        session.close()
+    print(f"mission {answer['mission']}: {answer['state']}")
+    return 0
+
+
+def _run(args: argparse.Namespace) -> int:
+    from spirob_fleet.mission.engine import MissionEngine
+    from spirob_fleet.mission.observers import ProgressPrinter, RecorderObserver
+    from spirob_fleet.mission.spec import load_mission
+    from spirob_fleet.recording.mission_recorder import MissionRecorder
+    from spirob_fleet.recording.runs import Run
+
+    spec = load_mission(args.file)
+    observers = [] if args.quiet else [ProgressPrinter()]
+    if args.local:
+        return _run_local(args, spec, observers)
+    from spirob_fleet.commands.fleet import network_from_args
+    from spirob_fleet.fleet.client import FleetClient
+    from spirob_fleet.fleet.keys import FleetKeys
+    from spirob_fleet.mission.control import MissionControlServer
+    from spirob_fleet.mission.port import LiveFleet
+
+    network = network_from_args(args)
+    if network.fleet != spec.fleet and args.fleet == "default":
+        network = network.model_copy(update={"fleet": spec.fleet})
+    client = FleetClient.connect(network)
+    try:
+        fleet = LiveFleet(client)
+        if args.dry_run:
+            engine = MissionEngine(spec, fleet, preflight_timeout_s=args.preflight_timeout_s)
+            engine.preflight()
+            print(f"{args.file}: dry run ok — devices alive: {', '.join(spec.devices())}; nothing moved")
+            return 0
+        run = Run.create(args.runs_dir, wall_s=time.time(), mission=spec.name, devices=tuple(spec.devices()))
+        manifest = run.manifest
+        recorder = MissionRecorder(run.dir, manifest.recording_id, spec.name)
+        observers.append(RecorderObserver(recorder))
+        recording = _start_agent_recordings(client, spec.devices(), run.dir, manifest.recording_id)
+        engine = MissionEngine(
+            spec,
+            fleet,
+            run_dir=run.dir,
+            observers=observers,
+            preflight_timeout_s=args.preflight_timeout_s,
+            source=str(args.file),
+        )
+        control = MissionControlServer(client._session, FleetKeys(network.fleet), engine)
+        try:
+            result = engine.run()
+        finally:
+            control.close()
+            _stop_agent_recordings(client, recording)
+            recorder.close()
+            run.finish(engine_outcome(engine), time.time())
+    finally:
+        client.close()
+    return _report(result)
+
+
+def engine_outcome(engine) -> str:
+    """The outcome the result file holds (for the run's manifest)."""
+    from spirob_fleet.mission.engine import RESULT_FILE
+
+    path = engine.run_dir / RESULT_FILE if engine.run_dir else None
+    if path and path.exists():
+        return json.loads(path.read_text()).get("outcome", "failure")
+    return "failure"
+
+
+def _start_agent_recordings(client, devices, run_dir: Path, recording_id: str) -> list[str]:
+    started = []
+    for device in devices:
+        try:
+            client.command(device, "record", run_dir=str(run_dir.resolve()), recording_id=recording_id)
+            started.append(device)
+        except Exception as exc:  # a device that cannot record still runs the mission
+            print(f"note: {device} does not record this run: {exc}", file=sys.stderr)
+    return started
+
+
+def _stop_agent_recordings(client, devices: list[str]) -> None:
+    for device in devices:
+        try:
+            client.command(device, "record_stop")
+        except Exception as exc:
+            print(f"note: {device} did not close its recording: {exc}", file=sys.stderr)
+
+
+def _run_local(args: argparse.Namespace, spec, observers) -> int:
+    from spirob_fleet.mission.engine import MissionEngine
+    from spirob_fleet.mission.local import LocalFleet
+
+    files = sorted(args.devices.glob("*.yaml"))
+    if not files:
+        raise ConfigError(f"no device files in {args.devices}")
+    wanted = set(spec.devices())
+    from spirob_fleet.device_config import load_device_file
+
+    chosen = [f for f in files if load_device_file(f).name in wanted]
+    with LocalFleet.from_files(chosen, backend=args.backend) as fleet:
+        run_dir = None
+        if not args.dry_run:
+            run_dir = args.runs_dir / f"local-{time.strftime('%Y%m%dT%H%M%S')}-{spec.name}"
+        engine = MissionEngine(spec, fleet, run_dir=run_dir, observers=observers, source=str(args.file))
+        if args.dry_run:
+            engine.preflight()
+            print(f"{args.file}: dry run ok (local fleet: {', '.join(fleet.devices())})")
+            return 0
+        result = engine.run()
+    return _report(result)
+
+
+def _report(result) -> int:
+    print(f"mission {result.mission}: {result.outcome}" + (f" — {result.reason}" if result.reason else ""))
+    print(f"  {result.duration_s:.2f} s; result file: {result.result_file}")
+    return 0 if result.outcome == "success" else 1

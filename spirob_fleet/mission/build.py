@@ -1,0 +1,78 @@
+"""From a validated step to its Guard: the table of behaviours by step type."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from pydantic import TypeAdapter
+
+from spirob_fleet.mission import basic, composite
+from spirob_fleet.mission.behaviour import Behaviour, Guard
+from spirob_fleet.mission.context import MissionError
+from spirob_fleet.mission.record import StepRecord
+from spirob_fleet.mission.spec import Recovery, SequenceStep, Step
+
+STEP_ADAPTER: TypeAdapter = TypeAdapter(Step)
+
+LeafFactory = Callable[[Any, StepRecord], Behaviour]
+
+LEAVES: dict[str, LeafFactory] = {
+    "cables": basic.CablesBehaviour,
+    "wait": basic.WaitBehaviour,
+    "activate": basic.ActivateBehaviour,
+    "safe": basic.SafeBehaviour,
+    "move_mount": basic.MoveMountBehaviour,
+    "scene": basic.SceneBehaviour,
+}
+"""Behaviours of the leaf steps; strategies and the drone register theirs with `register_leaf`."""
+
+
+def register_leaf(step_type: str, factory: LeafFactory) -> None:
+    """Add the behaviour of a step type (the strategy and drone modules call this on import)."""
+    LEAVES[step_type] = factory
+
+
+def _load_extensions() -> None:
+    from spirob_fleet.mission import strategies  # noqa: F401  (registers the strategies' behaviours)
+
+
+def check_buildable(steps: list[Any]) -> None:
+    """Raise MissionError for a step type this installation has no behaviour for."""
+    _load_extensions()
+
+    def walk(step: Any) -> None:
+        kind = step.type
+        if kind not in LEAVES and kind not in ("sequence", "parallel", "repeat"):
+            raise MissionError(f"step type {kind!r} has no behaviour here", hint="update spirob-fleet")
+        for child in getattr(step, "steps", None) or []:
+            walk(child)
+        if isinstance(step.on_failure, Recovery):
+            for child in step.on_failure.recover:
+                walk(child)
+
+    for step in steps:
+        walk(step)
+
+
+def build_guard(step: Any, path: str, parent: StepRecord | None = None) -> Guard:
+    """The Guard (with its record appended under `parent`) that runs `step`."""
+    record = StepRecord(path=path, type=step.type, name=step.label())
+    if parent is not None:
+        parent.children.append(record)
+    recovery = None
+    if isinstance(step.on_failure, Recovery):
+        recovery_step = SequenceStep(name=f"recover {record.name}", steps=step.on_failure.recover)
+        recovery = build_guard(recovery_step, f"{path}.recover")
+        record.recovery = recovery.record
+    kind = step.type
+    if kind == "sequence":
+        factory = lambda: composite.SequenceBehaviour(step, record, build_guard)  # noqa: E731
+    elif kind == "parallel":
+        factory = lambda: composite.ParallelBehaviour(step, record, build_guard)  # noqa: E731
+    elif kind == "repeat":
+        factory = lambda: composite.RepeatBehaviour(step, record, build_guard, STEP_ADAPTER)  # noqa: E731
+    else:
+        leaf = LEAVES[kind]
+        factory = lambda: leaf(step, record)  # noqa: E731
+    return Guard(step, record, factory, recovery)

@@ -1,0 +1,84 @@
+"""What every behaviour of one mission run shares: the fleet, the clock, objects, variables, observers."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from spirob_fleet.errors import SpirobError
+from spirob_fleet.mission.port import FleetPort
+from spirob_fleet.mission.record import StepRecord
+
+
+class MissionError(SpirobError):
+    """A mission cannot start or cannot go on (a device missing or lost, an object unknown)."""
+
+
+class Observer(Protocol):
+    """Told of every step's start and end (progress printing, the result file, rerun)."""
+
+    def step_started(self, record: StepRecord) -> None: ...
+
+    def step_finished(self, record: StepRecord) -> None: ...
+
+    def message(self, text: str) -> None: ...
+
+
+@dataclass
+class MissionContext:
+    """Shared state of one run."""
+
+    fleet: FleetPort
+    observers: list[Observer] = field(default_factory=list)
+    variables: dict[str, Any] = field(default_factory=dict)
+    scene_names: dict[tuple[str, str], str] = field(default_factory=dict)
+    driven: set[str] = field(default_factory=set)
+    calibration: Callable[[str], dict[str, Any]] = field(default=lambda device: {})
+    drones: dict[str, Any] = field(default_factory=dict)
+    paused_total_s: float = 0.0
+
+    def now_s(self) -> float:
+        """Mission time: the fleet's clock less the time spent paused."""
+        return self.fleet.now_s() - self.paused_total_s
+
+    def step_started(self, record: StepRecord) -> None:
+        for o in self.observers:
+            o.step_started(record)
+
+    def step_finished(self, record: StepRecord) -> None:
+        for o in self.observers:
+            o.step_finished(record)
+
+    def progress(self, text: str) -> None:
+        for o in self.observers:
+            o.message(text)
+
+    def drive(self, device: str) -> None:
+        """Mark a device as driven by this mission (kept alive; made safe at the end of a failure)."""
+        if device not in self.driven:
+            self.driven.add(device)
+            self.fleet.drive(device)
+
+    def scene_name(self, device: str, name: str) -> str:
+        """The simulation's name of a mission object on a device."""
+        return self.scene_names.get((device, name), name)
+
+    def object_position(self, device: str, name: str) -> tuple[float, float, float]:
+        """Where an object is: from the device's simulation (the scene publishes its own poses)."""
+        poses = self.fleet.object_poses(device)
+        key = self.scene_name(device, name)
+        if key not in poses:
+            raise MissionError(
+                f"object {name!r} is not in {device}'s scene (objects: {', '.join(sorted(poses)) or 'none'})",
+                hint="place it in the mission's `scene` section or with a `scene` step",
+            )
+        position = poses[key][0]
+        return float(position[0]), float(position[1]), float(position[2])
+
+
+def polar_in_arm_plane(position_m: tuple[float, float, float]) -> tuple[float, float]:
+    """(p, α) of a point in the planar arm's frame: distance from its base and angle from its axis."""
+    x, y = position_m[0], position_m[1]
+    return math.hypot(x, y), math.atan2(y, x)

@@ -1,0 +1,87 @@
+"""What a mission run produced: one record per step (a tree), and the result file."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+@dataclass
+class StepRecord:
+    """One step's outcome: status, timings, attempts and the measured values that decided it."""
+
+    path: str
+    type: str
+    name: str
+    status: str = "pending"  # pending, running, success, failure, skipped, timeout, aborted
+    started_s: float | None = None
+    ended_s: float | None = None
+    attempts: int = 0
+    message: str = ""
+    measured: dict[str, Any] = field(default_factory=dict)
+    children: list[StepRecord] = field(default_factory=list)
+    recovery: StepRecord | None = None
+
+    @property
+    def duration_s(self) -> float | None:
+        if self.started_s is None or self.ended_s is None:
+            return None
+        return self.ended_s - self.started_s
+
+    def to_dict(self) -> dict[str, Any]:
+        out = {
+            "path": self.path,
+            "type": self.type,
+            "name": self.name,
+            "status": self.status,
+            "started_s": self.started_s,
+            "ended_s": self.ended_s,
+            "duration_s": self.duration_s,
+            "attempts": self.attempts,
+            "message": self.message,
+            "measured": _jsonable(self.measured),
+        }
+        if self.children:
+            out["children"] = [c.to_dict() for c in self.children]
+        if self.recovery is not None:
+            out["recovery"] = self.recovery.to_dict()
+        return out
+
+    def walk(self):
+        """This record and every record below it."""
+        yield self
+        for child in self.children:
+            yield from child.walk()
+        if self.recovery is not None:
+            yield from self.recovery.walk()
+
+
+def _jsonable(value: Any) -> Any:
+    if hasattr(value, "tolist"):
+        value = value.tolist()
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
+    """Write JSON through a temporary file and a rename: a reader never sees half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(_jsonable(data), f, indent=2)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,346 @@
+"""Mission files as typed models: `MissionSpec` and its steps.
+
+A mission is a list of steps. Every step has an optional `name`, a `timeout_s`, `retries` and an
+`on_failure` (abort the mission, skip the step, or run a recovery sequence first). Steps are told apart
+by `type`. Quantities take a plain number in the unit of the field's name or a string with a unit
+("2 cm/s"). Strings `${var}` inside a `repeat` are replaced by the current item.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from spirob_fleet.cable.models import CableMode, SafeAction
+from spirob_fleet.mission.quantities import Angle, Current, Duration, Force, Length, Speed, parse_quantity
+from spirob_fleet.yamlio import load_yaml_model
+
+DEVICE = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$|^\$\{[a-z_]+\}$")]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class Recovery(_Frozen):
+    """Run `recover` when the step fails, then `then` (abort the mission or skip the step)."""
+
+    recover: list[Step]
+    then: Literal["abort", "skip"] = "abort"
+
+
+class StepBase(_Frozen):
+    """Fields every step has."""
+
+    name: str | None = None
+    timeout_s: Duration | None = Field(None, gt=0)
+    retries: int = Field(0, ge=0, le=100)
+    on_failure: Literal["abort", "skip"] | Recovery = "abort"
+
+    def label(self) -> str:
+        """The step's name, or its type."""
+        return self.name or getattr(self, "type", "step")
+
+
+# --- device steps ---------------------------------------------------------------------------------
+class CableSetting(_Frozen):
+    """One cable's mode and setpoint; the setpoint's unit follows the mode (m, m/s or N)."""
+
+    cable: str | int
+    mode: CableMode
+    setpoint: float | str = 0.0
+
+    @model_validator(mode="after")
+    def _setpoint_unit(self) -> CableSetting:
+        unit = {CableMode.POSITION: "m", CableMode.SPEED: "m/s", CableMode.FORCE: "N"}.get(self.mode)
+        if unit is not None:
+            object.__setattr__(self, "setpoint", parse_quantity(self.setpoint, unit))
+        return self
+
+
+class CablesStep(StepBase):
+    """Set cable modes and setpoints on a device; optionally hold for a while."""
+
+    type: Literal["cables"] = "cables"
+    device: DEVICE
+    set: list[CableSetting] = Field(min_length=1)
+    hold_s: Duration = Field(0.0, ge=0)
+
+
+class Condition(_Frozen):
+    """A condition on one telemetry field of one cable: `above` and/or `below` a value."""
+
+    device: DEVICE
+    cable: str | int = 0
+    field: Literal["length_m", "speed_m_s", "tension_n", "motor_current_a"]
+    above: float | None = None
+    below: float | None = None
+
+    @model_validator(mode="after")
+    def _bound(self) -> Condition:
+        if self.above is None and self.below is None:
+            raise ValueError("a condition needs `above` or `below`")
+        return self
+
+
+class WaitStep(StepBase):
+    """Wait a time, or until a telemetry condition holds."""
+
+    type: Literal["wait"] = "wait"
+    duration_s: Duration | None = Field(None, ge=0)
+    until: Condition | None = None
+
+    @model_validator(mode="after")
+    def _one(self) -> WaitStep:
+        if (self.duration_s is None) == (self.until is None):
+            raise ValueError("a wait step takes exactly one of `duration_s` or `until`")
+        if self.until is not None and self.timeout_s is None:
+            raise ValueError("a wait `until` needs a `timeout_s`")
+        return self
+
+
+class ActivateStep(StepBase):
+    """Activate devices (they then accept commands)."""
+
+    type: Literal["activate"] = "activate"
+    devices: list[DEVICE] = Field(min_length=1)
+
+
+class SafeStep(StepBase):
+    """Put devices in their safe state (or the one given)."""
+
+    type: Literal["safe"] = "safe"
+    devices: list[DEVICE] = Field(min_length=1)
+    action: SafeAction | None = None
+
+
+class MoveMountStep(StepBase):
+    """Move a rigid-arm mount to a pose and wait until it is there."""
+
+    type: Literal["move_mount"] = "move_mount"
+    device: DEVICE
+    position_m: tuple[Length, Length, Length]
+    speed_m_s: Speed | None = Field(None, gt=0)
+
+
+class SceneStep(StepBase):
+    """Add or remove objects in a device's simulation (ignored on hardware)."""
+
+    type: Literal["scene"] = "scene"
+    device: DEVICE
+    add: list[dict[str, Any]] = []
+    remove: list[str] = []
+
+
+class DroneStep(StepBase):
+    """One drone action over MAVLink, confirmed by the autopilot and by telemetry."""
+
+    type: Literal["drone"] = "drone"
+    device: DEVICE = "drone"
+    action: Literal["arm", "takeoff", "goto", "hold", "yaw", "land", "rtl", "disarm"]
+    altitude_m: Length | None = Field(None, gt=0)
+    position_ned_m: tuple[Length, Length, Length] | None = None
+    tolerance_m: Length = Field(0.5, gt=0)
+    duration_s: Duration | None = Field(None, ge=0)
+    yaw_rad: Angle | None = None
+
+    @model_validator(mode="after")
+    def _arguments(self) -> DroneStep:
+        needs = {"takeoff": "altitude_m", "goto": "position_ned_m", "yaw": "yaw_rad"}.get(self.action)
+        if needs and getattr(self, needs) is None:
+            raise ValueError(f"drone action {self.action!r} needs `{needs}`")
+        return self
+
+
+# --- strategies (the paper's Figures 3, 5 and 6) ------------------------------------------------------
+class Target(_Frozen):
+    """Where the object is: a scene object by name, a position, or polar (p, α) in the arm's plane."""
+
+    object: str | None = None
+    position_m: tuple[Length, Length, Length] | None = None
+    p_m: Length | None = None
+    alpha_rad: Angle | None = None
+
+    @model_validator(mode="after")
+    def _one(self) -> Target:
+        given = [self.object is not None, self.position_m is not None, self.p_m is not None]
+        if sum(given) != 1 or (self.p_m is None) != (self.alpha_rad is None):
+            raise ValueError("a target is one of: `object`, `position_m`, or `p_m` with `alpha_rad`")
+        return self
+
+
+class OctopusGraspStep(StepBase):
+    """Packing → Reaching (F1⁰ = −c1·p + c2·α + c0 on the holding cable) → contact by motor current →
+    Wrapping (holding torque ramped to zero) → Grasping (pull) → transfer toward the base."""
+
+    type: Literal["octopus_grasp"] = "octopus_grasp"
+    device: DEVICE
+    target: Target
+    hold_cable: str | int = 0
+    reach_cable: str | int = 1
+    pack_tension_n: Force | None = Field(None, gt=0)
+    pack_time_s: Duration = Field(1.5, gt=0)
+    reach_speed_m_s: Speed | None = Field(None, gt=0)
+    c0: float | None = None
+    c1: float | None = None
+    c2: float | None = None
+    contact_current_a: Current | None = Field(None, gt=0, description="default: the device's calibration")
+    wrap_time_s: Duration = Field(1.5, gt=0)
+    grasp_tension_n: Force | None = Field(None, gt=0)
+    transfer_length_m: Length = Field(0.0, ge=0)
+    max_reach_length_m: Length | None = Field(None, gt=0)
+
+
+class CalibrateContactStep(StepBase):
+    """Reach repeatedly with nothing to touch; the contact threshold is margin × the largest current."""
+
+    type: Literal["calibrate_contact"] = "calibrate_contact"
+    device: DEVICE
+    runs: int = Field(3, ge=1, le=50)
+    margin: float = Field(1.25, gt=1.0)
+    target: Target = Target(p_m=0.2, alpha_rad=0.5)
+    hold_cable: str | int = 0
+    reach_cable: str | int = 1
+
+
+class WhipCurlStep(StepBase):
+    """3-cable arm: a sawtooth on one cable whips the arm out, an open-loop curl of the others grasps."""
+
+    type: Literal["whip_curl"] = "whip_curl"
+    device: DEVICE
+    whip_cable: str | int = 0
+    curl_cables: list[str | int] = [1, 2]
+    whip_pull_m: Length = Field(0.08, gt=0)
+    whip_time_s: Duration = Field(0.35, gt=0)
+    curl_tension_n: Force = Field(30.0, gt=0)
+    curl_time_s: Duration = Field(1.0, gt=0)
+    target: Target | None = None
+
+
+class ArrayPickStep(StepBase):
+    """6-arm gripper on a rigid arm: approach, descend, curl (outer), lift, check the hold, carry, release."""
+
+    type: Literal["array_pick"] = "array_pick"
+    gripper: DEVICE
+    mount: DEVICE
+    object: str
+    approach_height_m: Length = Field(0.30, gt=0)
+    grasp_height_m: Length = Field(0.12, gt=0)
+    lift_height_m: Length = Field(0.35, gt=0)
+    carry_to_m: tuple[Length, Length, Length] | None = None
+    curl_tension_n: Force = Field(45.0, gt=0)
+    release_tension_n: Force = Field(20.0, gt=0)
+    mount_speed_m_s: Speed = Field(0.25, gt=0)
+    settle_s: Duration = Field(1.0, ge=0)
+
+
+# --- composition --------------------------------------------------------------------------------
+class SequenceStep(StepBase):
+    """Run steps one after another."""
+
+    type: Literal["sequence"] = "sequence"
+    steps: list[Step] = Field(min_length=1)
+
+
+class ParallelStep(StepBase):
+    """Run steps at the same time; succeeds when all do, fails as soon as one fails."""
+
+    type: Literal["parallel"] = "parallel"
+    steps: list[Step] = Field(min_length=1)
+
+
+class RepeatStep(StepBase):
+    """Run steps `count` times, or once per item of `over` (as `${var}` in the steps)."""
+
+    type: Literal["repeat"] = "repeat"
+    count: int | None = Field(None, ge=1, le=100000)
+    over: list[str] | None = None
+    var: str = Field("item", pattern=r"^[a-z_]+$")
+    times_each: int = Field(1, ge=1, le=1000, description="with `over`: cycles per item")
+    steps: list[Step] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _one(self) -> RepeatStep:
+        if (self.count is None) == (self.over is None):
+            raise ValueError("a repeat takes exactly one of `count` or `over`")
+        return self
+
+
+Step = Annotated[
+    CablesStep
+    | WaitStep
+    | ActivateStep
+    | SafeStep
+    | MoveMountStep
+    | SceneStep
+    | DroneStep
+    | OctopusGraspStep
+    | CalibrateContactStep
+    | WhipCurlStep
+    | ArrayPickStep
+    | SequenceStep
+    | ParallelStep
+    | RepeatStep,
+    Field(discriminator="type"),
+]
+
+for _model in (Recovery, SequenceStep, ParallelStep, RepeatStep):
+    _model.model_rebuild()
+
+
+class MissionSpec(_Frozen):
+    """A mission file."""
+
+    name: str = Field(pattern=r"^[a-z][a-z0-9_]*$")
+    description: str = ""
+    fleet: str = Field("default", pattern=r"^[a-z][a-z0-9_]*$")
+    scene: dict[str, list[dict[str, Any]]] = Field(
+        default_factory=dict, description="device → objects placed in its simulation (ignored on hardware)"
+    )
+    steps: list[Step] = Field(min_length=1)
+
+    def devices(self) -> list[str]:
+        """Every device the mission names (in its steps and its scene)."""
+        found: set[str] = set(self.scene)
+
+        def walk(step: Any) -> None:
+            for field in ("device", "gripper", "mount"):
+                value = getattr(step, field, None)
+                if isinstance(value, str) and not value.startswith("${"):
+                    found.add(value)
+            for value in getattr(step, "devices", None) or []:
+                found.add(value)
+            if isinstance(step, WaitStep) and step.until is not None:
+                found.add(step.until.device)
+            for child in getattr(step, "steps", None) or []:
+                walk(child)
+            if isinstance(step.on_failure, Recovery):
+                for child in step.on_failure.recover:
+                    walk(child)
+
+        for step in self.steps:
+            walk(step)
+        return sorted(found)
+
+
+def load_mission(path: str | Path) -> MissionSpec:
+    """Read and validate a mission file; errors name the file, line and field."""
+    return load_yaml_model(path, MissionSpec, what="mission file")
+
+
+def mission_json_schema() -> dict[str, Any]:
+    """The JSON Schema of mission files (for editors' completion)."""
+    schema = MissionSpec.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "spirob-fleet mission"
+    return schema
+
+
+def write_json_schema(path: str | Path) -> Path:
+    """Write the mission JSON Schema to `path`."""
+    path = Path(path)
+    path.write_text(json.dumps(mission_json_schema(), indent=2) + "\n")
+    return path
