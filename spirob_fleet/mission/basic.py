@@ -21,6 +21,8 @@ class CablesBehaviour(Behaviour):
         commands = [{"cable": s.cable, "mode": s.mode.value, "setpoint": s.setpoint} for s in self.step.set]
         ctx.fleet.set_cables(self.step.device, commands)
 
+    resume = start  # after a pause (the devices held), send the settings again
+
     def update(self, ctx: MissionContext) -> Status:
         return Status.SUCCESS if self.elapsed_s(ctx) >= self.step.hold_s else Status.RUNNING
 
@@ -66,6 +68,8 @@ class MoveMountBehaviour(Behaviour):
         ctx.drive(self.step.device)
         self.expected_s = ctx.fleet.move(self.step.device, list(self.step.position_m), self.step.speed_m_s)
         self.measured["planned_duration_s"] = self.expected_s
+
+    resume = start  # after a pause (the mount held), command the move again
 
     def update(self, ctx: MissionContext) -> Status:
         state = ctx.fleet.state(self.step.device)

@@ -1,0 +1,77 @@
+"""Mission files: units, validation errors with file, line and field, the JSON Schema."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from spirob_fleet.errors import ConfigError
+from spirob_fleet.mission.quantities import parse_quantity
+from spirob_fleet.mission.spec import load_mission, mission_json_schema
+
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+
+
+@pytest.mark.parametrize(
+    ("value", "unit", "expected"),
+    [
+        (0.02, "m/s", 0.02),
+        ("2 cm/s", "m/s", 0.02),
+        ("20mm/s", "m/s", 0.02),
+        ("300 ms", "s", 0.3),
+        ("90 deg", "rad", 1.5707963),
+        ("1.5 kN", "N", 1500.0),
+        ("250 g", "kg", 0.25),
+        ("-3", "m", -3.0),
+    ],
+)
+def test_quantities_convert_to_the_fields_unit(value, unit, expected) -> None:
+    assert parse_quantity(value, unit) == pytest.approx(expected)
+
+
+@pytest.mark.parametrize(("value", "unit"), [("3 N", "m/s"), ("fast", "m/s"), (True, "s"), ("nan s", "s")])
+def test_wrong_or_missing_units_are_refused(value, unit) -> None:
+    with pytest.raises(ValueError):
+        parse_quantity(value, unit)
+
+
+def test_errors_name_the_file_the_line_and_the_field(tmp_path: Path) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(
+        "name: bad\n"
+        "steps:\n"
+        "  - type: activate\n"
+        "    devices: [planar_arm]\n"
+        "  - type: cables\n"
+        "    device: planar_arm\n"
+        "    set:\n"
+        "      - {cable: 0, mode: speed, setpoint: 3 N}\n"
+        "  - type: wait\n"
+        "    duration_s: -1\n"
+    )
+    with pytest.raises(ConfigError) as err:
+        load_mission(path)
+    text = str(err.value)
+    assert f"{path}:8: steps.1.cables.set.0" in text and "'N' is not a unit of m/s" in text
+    assert f"{path}:10: steps.2.wait.duration_s" in text
+
+
+def test_an_unknown_step_type_lists_the_known_ones(tmp_path: Path) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text("name: bad\nsteps:\n  - type: jump\n")
+    with pytest.raises(ConfigError, match=r"bad.yaml:3: steps.0.*'cables'"):
+        load_mission(path)
+
+
+def test_the_json_schema_knows_every_step_type() -> None:
+    schema = json.dumps(mission_json_schema())
+    for kind in ("cables", "wait", "octopus_grasp", "whip_curl", "array_pick", "drone", "repeat"):
+        assert f'"{kind}"' in schema
+
+
+@pytest.mark.parametrize("path", sorted(MISSIONS.glob("*.yaml")), ids=lambda p: p.name)
+def test_every_shipped_mission_file_validates(path: Path) -> None:
+    spec = load_mission(path)
+    assert spec.devices()
