@@ -188,14 +188,16 @@ class DroneLink(Actions):
                 self._changed.wait(min(left, 0.1))
         return self.state()
 
-    def wait_for(self, predicate: Callable[[VehicleState], bool], timeout_s: float) -> VehicleState | None:
+    def wait_for(
+        self, predicate: Callable[[VehicleState], bool], timeout_s: float, raise_on_link_loss: bool = True
+    ) -> VehicleState | None:
         """The first state satisfying `predicate`, or None after timeout_s; LinkLostError on link loss."""
         deadline = self.clock() + timeout_s
         while True:
             s = self.state()
             if predicate(s):
                 return s
-            if s.link_lost:
+            if s.link_lost and raise_on_link_loss:
                 raise LinkLostError(
                     f"vehicle heartbeat lost ({s.heartbeat_age_s:.1f} s)",
                     call="wait_for()",

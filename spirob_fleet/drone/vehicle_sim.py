@@ -128,14 +128,17 @@ class VehicleSim:
             self.handle(msg)
         self.autopilot.step(self.dt_s)
         self.stats.steps += 1
+        self._flush_texts()
         self._send_due()
+        if self.transport.rejected and self.transport.rejected != self._last_reject_log:
+            self._last_reject_log = self.transport.rejected
+            self.log(f"vehicle: rejected {self.transport.rejected} unsigned or badly signed packet(s)")
+
+    def _flush_texts(self) -> None:
         while self.autopilot.messages:
             severity, text = self.autopilot.messages.popleft()
             self.mav.statustext_send(severity, text.encode()[:50])
             self.log(f"vehicle: {text}")
-        if self.transport.rejected and self.transport.rejected != self._last_reject_log:
-            self._last_reject_log = self.transport.rejected
-            self.log(f"vehicle: rejected {self.transport.rejected} unsigned or badly signed packet(s)")
 
     def close(self) -> None:
         """Close the UDP socket."""
@@ -243,6 +246,7 @@ class VehicleSim:
             self._position_target(msg)
 
     def _ack(self, command: int, result: int, msg: object) -> None:
+        self._flush_texts()  # as ArduPilot: the reason (STATUSTEXT) goes out before the refusal
         self.mav.command_ack_send(command, int(result), 0, 0, msg.get_srcSystem(), msg.get_srcComponent())  # type: ignore[attr-defined]
 
     def command(self, command: int, p: tuple[float, ...]) -> Result:

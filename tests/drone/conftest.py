@@ -1,0 +1,66 @@
+"""Fixtures for the drone tests: the built-in vehicle sim as a separate process on a free UDP port."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+
+
+def free_udp_port() -> int:
+    """A UDP port on 127.0.0.1 that nothing is bound to right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass
+class SimProcess:
+    """A running `spirob-fleet drone sim`: its process, the URL a link uses, and its log file."""
+
+    proc: subprocess.Popen
+    url: str
+    listen: str
+    log_path: Path
+
+    def log(self) -> str:
+        """Everything the sim wrote to stderr so far."""
+        return self.log_path.read_text(encoding="utf-8", errors="replace")
+
+
+@pytest.fixture
+def vehicle_sim(tmp_path: Path) -> Iterator:
+    """Factory: start a vehicle sim process with extra CLI args; every one is killed at teardown."""
+    started: list[SimProcess] = []
+
+    def start(*args: str, udpout: bool = False, port: int | None = None) -> SimProcess:
+        port = port or free_udp_port()
+        listen = f"udpout:127.0.0.1:{port}" if udpout else f"udpin:127.0.0.1:{port}"
+        url = f"udpin:127.0.0.1:{port}" if udpout else f"udpout:127.0.0.1:{port}"
+        log_path = tmp_path / f"sim_{port}.log"
+        with log_path.open("w") as log:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "spirob_fleet.drone.vehicle_sim", "--listen", listen, *args],
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                cwd=Path(__file__).resolve().parents[2],
+            )
+        sim = SimProcess(proc, url, listen, log_path)
+        started.append(sim)
+        return sim
+
+    try:
+        yield start
+    finally:
+        for sim in started:
+            if sim.proc.poll() is None:
+                sim.proc.kill()
+            sim.proc.wait(timeout=5)

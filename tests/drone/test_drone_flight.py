@@ -1,0 +1,56 @@
+"""DroneLink against the built-in vehicle sim in another process over UDP loopback: a whole flight."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from spirob_fleet.drone import CommandDenied, DroneLink, LinkOptions
+
+FAST = ("--prearm-delay", "0.5", "--time-scale", "2", "--gust", "1.5", "--seed", "3")
+
+
+def test_arm_takeoff_goto_hold_yaw_land(vehicle_sim):
+    sim = vehicle_sim(*FAST)
+    with DroneLink(sim.url, LinkOptions(connect_timeout_s=20)) as link:
+        s = link.state()
+        assert s.autopilot == "ardupilot" and s.system_id == 1
+        assert link.wait_for(
+            lambda st: math.isfinite(st.position_ned_m[0]) and st.landed_state == "on_ground", 5
+        )
+        link.wait_for(lambda st: False, 0.6)  # let the sim's pre-arm delay pass
+        assert link.set_mode("guided").mode == "guided"
+        assert link.arm().armed
+        up = link.takeoff(3.0, tolerance_m=0.3, timeout_s=30)
+        assert -up.position_ned_m[2] >= 2.7
+        with pytest.raises(CommandDenied) as refused:  # a copter in flight refuses a plain disarm
+            link.disarm()
+        assert refused.value.result == 4 and refused.value.call == "disarm(force=False)"
+        there = link.goto_ned(6.0, -3.0, -4.0, tolerance_m=0.3, timeout_s=40)
+        assert there.distance_to_m((6.0, -3.0, -4.0)) <= 0.3
+        report = link.hold(duration_s=4.0, tolerance_m=0.5)
+        assert report.max_error_m < 0.5 and report.samples > 20
+        turned = link.set_yaw(90.0, rate_deg_s=60)
+        assert abs(turned.yaw_deg - 90.0) <= 3.0
+        assert link.state().distance_to_m((6.0, -3.0, -4.0)) < 0.8  # turning did not fly it away
+        down = link.land(timeout_s=60)
+        assert not down.armed and down.landed_state == "on_ground"
+        assert abs(down.position_ned_m[2]) < 0.1
+        assert math.dist(down.position_ned_m[:2], (6.0, -3.0)) < 1.5  # landed where it was
+        assert 14.0 < down.battery_v < 16.9
+
+
+def test_rtl_returns_home_and_disarms(vehicle_sim):
+    sim = vehicle_sim("--prearm-delay", "0.3", "--time-scale", "5", "--gcs-failsafe", "0", "--gust", "0.5")
+    with DroneLink(sim.url, LinkOptions(connect_timeout_s=20)) as link:
+        link.wait_for(lambda st: False, 0.3)
+        link.set_mode("guided")
+        link.arm()
+        link.takeoff(4.0)
+        link.goto_ned(8.0, 4.0, -4.0, tolerance_m=0.5)
+        home = link.rtl(timeout_s=60)
+        assert not home.armed
+        assert math.hypot(*home.position_ned_m[:2]) < 1.5
+        texts = link.recent_statustext(0)
+        assert any("Disarming motors (landed)" in t for t in texts), (texts, sim.log())
