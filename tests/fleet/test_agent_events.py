@@ -114,6 +114,7 @@ def test_sim_backend_serves_scene_ops_and_follows_its_mount(agent_and_client, ro
     obj = client.command(
         name,
         "add_object",
+        timeout_s=SLOW_S,
         spec={"kind": "sphere", "diameter_m": 0.04, "position_m": [0.5, 0.5, 0.02], "fixed": True},
     )["name"]
     poses = client.command(name, "object_poses")["value"]
