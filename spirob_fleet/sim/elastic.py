@@ -12,9 +12,10 @@ at the layer is much shorter than t, and the units' own TPU bends with it over a
 
 Stability armature: the tip joints are stiff springs on tiny units (fig3_planar's tip unit swings at
 ~4000 rad/s, beyond what a 1 ms explicit step integrates), so each joint gets a rotational
-armature a = k/ω_max² that caps its own frequency at ω_max (default 0.5/dt). It is far below the
-body's inertia at the base joints and dominates only at the last few units near the tip, where it
-slows the tip's own ringing; quasi-static shapes (the spiral, wrapping) do not depend on it.
+armature a = k/ω_max² that caps its own frequency at ω_max (default 0.1 rad per step, 100 rad/s at
+1 ms: with 0.5/dt the 3-cable arms still flail under a step of cable tension). It is far below the
+body's inertia at the base joints and dominates only at the units near the tip, where it slows the
+tip's own ringing to ~16 Hz; quasi-static shapes (the spiral, wrapping) do not depend on it.
 
 Damping is viscous with a ratio ζ (`damping_ratio`) against the inertia of the straight part of the
 body beyond the joint: c = 2·ζ·√(k·I_distal). TPU is lossy; ζ ≈ 0.3–1 is typical of printed parts.

@@ -6,7 +6,8 @@ those of the RoboMaster boards: current (torque), speed (a PI loop on the output
 position (a P loop on the angle that feeds the speed loop), as the paper's terminals run them.
 
 Electrical model: the current loop of the driver is much faster than 1 kHz, so the current
-follows its command at once, clipped to ±max_current_a and to the supply's torque-speed line
+follows its command at once, clipped to ±max_current_a (pulling: also to the cable's max tension,
+as the real terminal's loop does) and to the supply's torque-speed line
 (no current left at the no-load speed: i_max·(1 ∓ ω/ω0), i.e. the stall current is taken equal to
 the driver's current limit). Friction is Coulomb (`friction_nm`, smoothed over 0.5 rad/s).
 Arrays hold one entry per motor; the step allocates nothing it can reuse.
@@ -44,7 +45,8 @@ class MotorBank:
     """N motors with spools: firmware loops, current limits and spool dynamics, as numpy arrays."""
 
     def __init__(self, specs: Sequence[MotorSpec], spool_radius_m: Sequence[float],
-                 gains: LoopGains | None = None, load_inertia_kg_m2: Sequence[float] | None = None) -> None:
+                 gains: LoopGains | None = None, load_inertia_kg_m2: Sequence[float] | None = None,
+                 max_pull_n: Sequence[float] | None = None) -> None:
         gains = gains or LoopGains()
         n = len(specs)
         self.n = n
@@ -55,6 +57,10 @@ class MotorBank:
         self.friction_nm = np.array([s.friction_nm for s in specs], float)
         self.no_load_rad_s = np.array([s.max_speed_rpm * 2 * math.pi / 60 for s in specs], float)
         self.spool_radius_m = np.asarray(spool_radius_m, float).copy()
+        # the firmware never pulls harder than the cable's max tension (pulling is negative current)
+        pull_a = self.max_current_a if max_pull_n is None else \
+            np.minimum(self.max_current_a, np.asarray(max_pull_n, float) * self.spool_radius_m / self.kt_nm_a)
+        self.pull_limit_a = np.asarray(pull_a, float)
         load = np.zeros(n) if load_inertia_kg_m2 is None else np.asarray(load_inertia_kg_m2, float)
         j_total = self.inertia_kg_m2 + load
         # PI speed loop: proportional gain puts the closed loop at the bandwidth for the rotor inertia.
@@ -99,8 +105,8 @@ class MotorBank:
         # driver limit and the torque-speed line of the supply
         i_max = self.max_current_a
         ratio = w / w_max
-        hi = np.minimum(i_max, i_max * (1.0 - ratio))
-        lo = np.maximum(-i_max, -i_max * (1.0 + ratio))
+        hi = np.clip(i_max * (1.0 - ratio), -i_max, i_max)
+        lo = np.clip(-i_max * (1.0 + ratio), -self.pull_limit_a, i_max)
         np.clip(cmd, lo, hi, out=self.current_a)
         return self.current_a
 

@@ -23,6 +23,8 @@ from spirob_fleet.sim.options import SimOptions
 from spirob_fleet.sim.world import MOTOR_TICK_S, SceneParts
 
 MICRO_DEFAULT_SCALE = 40.0
+JOINT_RAD_S_PER_TICK_RATE = 0.1
+"""Default cap on a joint's own frequency: 0.1 rad per physics step (100 rad/s at 1 ms)."""
 MOUNT_NAME = "mount"
 TABLE_FRICTION = 0.3
 
@@ -57,10 +59,11 @@ def _new_spec(options: SimOptions, scale: float) -> mujoco.MjSpec:
 
 
 def _arm_options(options: SimOptions, scale: float, with_motors: bool, substeps: int) -> ArmOptions:
+    joint_cap = options.max_joint_rad_s or JOINT_RAD_S_PER_TICK_RATE * substeps / MOTOR_TICK_S
     return ArmOptions(modulus_pa=options.elastic_modulus_pa, stiffness_scale=options.stiffness_scale,
                       damping_ratio=options.damping_ratio, friction=options.friction,
                       cable_friction_n=options.cable_friction_n, scale=scale, with_motors=with_motors,
-                      max_joint_rad_s=0.5 * substeps / MOTOR_TICK_S, substeps=substeps)
+                      max_joint_rad_s=joint_cap, substeps=substeps)
 
 
 def scene_kind(options: SimOptions, n_cables: int, read_only: bool, grouped: bool) -> str:

@@ -75,14 +75,18 @@ class MotorSensors:
         return Feedback(turns_ticks, angle_ticks, speed_rpm, current_units, temp)
 
     def decode(self, fb: Feedback) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Cable units from feedback: length_m (paid out), speed_m_s, tension_n, current_a (pull +)."""
+        """Cable units from feedback: length_m (paid out), speed_m_s, tension_n, current_a (motor's sense).
+
+        As the dji_can backend decodes them: tension = direction·kt·i/r (negative when the motor
+        pushes a slack spool out), current in the motor's own sense (with direction 1, pulling is +).
+        """
         motor_sign = -self.direction
         r = self.spool_radius_m
         length_m = motor_sign * fb.turns_ticks * (2 * math.pi / ENCODER_TICKS) / self.gear * r
         speed_m_s = motor_sign * fb.speed_rpm * (2 * math.pi / 60) / self.gear * r
-        current_pull_a = self.direction * fb.current_units / self.units_per_a
-        tension_n = np.maximum(current_pull_a * self.kt_nm_a / r, 0.0)
-        return length_m, speed_m_s, tension_n, current_pull_a
+        current_a = fb.current_units / self.units_per_a
+        tension_n = self.direction * current_a * self.kt_nm_a / r
+        return length_m, speed_m_s, tension_n, current_a
 
     def _heat(self, current_a: np.ndarray, now_s: float) -> None:
         if self._last_s is None:

@@ -51,6 +51,7 @@ class World:
         self._resolve()
         self._mount_id = -1 if parts.mount is None else int(self.model.body(parts.mount).mocapid[0])
         self.drives: list[CableDrive] = []
+        self.bindings: list[Any] = []  # things with rebind(model, data) that are not stepped
         self._objects: dict[str, Any] = {}
         self._object_geoms: dict[str, frozenset[int]] = {}
         mujoco.mj_forward(self.model, self.data)
@@ -208,8 +209,8 @@ class World:
     def _recompile(self) -> None:
         self.model, self.data = self.spec.recompile(self.model, self.data)
         self._resolve()
-        for drive in self.drives:
-            drive.rebind(self.model, self.data)
+        for bound in (*self.drives, *self.bindings):
+            bound.rebind(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
 
     def _overlap(self, geoms: frozenset[int]) -> tuple[str, float] | None:

@@ -1,0 +1,219 @@
+"""The simulation backend: a device's cables on a MuJoCo model of its SpiRob (the embedded default).
+
+`create(config)` builds the device's scene (table, hanging, gripper or micro; see
+spirob_fleet.sim.scenes), its motors (GM6020 / M2006 models with their firmware loops) and their
+sensors, and returns a `SimCableGroup`. `poll(now_s)` steps the physics in 1 ms ticks until the
+simulated clock reaches `now_s` (the first poll fixes the device clock's epoch).
+
+Cable units: length is the paid-out length from the spool's zero (0 at start, negative pulled in),
+speed positive pays out, tension ≈ motor torque / spool radius, motor_current_a is the driver's
+signed current in the motor's own sense (as the dji_can backend reports it).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from spirob_fleet.cable import CableGroupBase, CableMode, CableReading
+from spirob_fleet.design import preset
+from spirob_fleet.device_config import DeviceConfig
+from spirob_fleet.errors import CommandError, ConfigError, SetpointOutOfRange
+from spirob_fleet.motors import MOTORS
+from spirob_fleet.sim import scenes
+from spirob_fleet.sim.drive import CableDrive
+from spirob_fleet.sim.motor import (
+    MODE_CURRENT,
+    MODE_POSITION,
+    MODE_RELAXED,
+    MODE_SPEED,
+    LoopGains,
+    MotorBank,
+)
+from spirob_fleet.sim.options import SimOptions, parse_options
+from spirob_fleet.sim.sensors import MotorSensors
+from spirob_fleet.sim.world import World
+
+MAX_CATCH_UP_S = 5.0
+"""A poll never steps more than this much sim time; beyond it the device clock skips ahead."""
+
+
+def create(config: DeviceConfig) -> SimCableGroup:
+    """Build the simulated device of a device file."""
+    options = parse_options(config.options_for("sim"), config.name)
+    if config.design is None:
+        raise ConfigError(f"device {config.name!r} names no design", hint="set 'design' to a preset name")
+    design = preset(config.design)
+    return SimCableGroup(config, design, options)
+
+
+def _tendon_map(config: DeviceConfig, world: World, kind: str) -> list[list[int]]:
+    """For each device cable, the tendon ids (in every arm) it winds."""
+    arms = world.arms
+    n_cables = arms[0].n_cables
+    if kind == "gripper":
+        per_group = {"outer": [0], "inner": [1, 2]}
+        out = []
+        for c in config.cables:
+            group = c.group or c.name
+            if group not in per_group:
+                raise ConfigError(f"device {config.name!r}: cable {c.name!r} has group {group!r}",
+                                  hint="a gripper's cables are in group 'outer' (curls) or 'inner' (uncurls)")
+            out.append([arm.tendon_ids[k] for arm in arms for k in per_group[group]])
+        return out
+    if len(config.cables) != n_cables:
+        raise ConfigError(f"device {config.name!r} lists {len(config.cables)} cables; "
+                          f"its design has {n_cables}",
+                          hint="list one cable per hole of the design, in the design's order")
+    return [[arms[0].tendon_ids[k]] for k in range(n_cables)]
+
+
+class SimCableGroup(CableGroupBase):
+    """A device's cables in the simulation, with the world's extras (mount, objects, sliders)."""
+
+    def __init__(self, config: DeviceConfig, design: Any, options: SimOptions) -> None:
+        super().__init__(config.group_info())
+        self.config, self.design, self.options = config, design, options
+        grouped = any(c.group for c in config.cables)
+        self.scene = scenes.scene_kind(options, design.n_cables, config.read_only, grouped)
+        self.world = World(scenes.build(self.scene, design, options))
+        self._tendons = _tendon_map(config, self.world, self.scene)
+        self._epoch_s: float | None = None
+        self.rng = np.random.default_rng(options.seed)
+        self._radius = [c.spool_radius_m for c in config.cables]
+        if config.read_only:
+            self.bank = None
+            self._zero = np.array([self.world.data.ten_length[t[0]] for t in self._tendons])
+            self._sliders = np.zeros(len(self._tendons))
+            self.world.bindings.append(self)
+            self._apply_sliders()
+            return
+        specs = [MOTORS[c.motor] for c in config.cables]  # type: ignore[index]
+        gains = LoopGains(options.speed_bandwidth_rad_s, options.speed_integral_rad_s,
+                          options.position_bandwidth_rad_s)
+        self.bank = MotorBank(specs, self._radius, gains,
+                              max_pull_n=[c.limits.max_tension_n for c in config.cables])
+        model = self.world.model
+        actuators = [[self._actuator_of(t) for t in tids] for tids in self._tendons]
+        self.drive = CableDrive(model, self.world.data, self.bank, self._tendons, actuators)
+        self.world.drives.append(self.drive)
+        self.sensors = MotorSensors(specs, self._radius, [c.direction for c in config.cables], self.rng,
+                                    options.current_noise_units, options.angle_noise_ticks)
+        self._kt = [s.torque_constant_nm_a for s in specs]
+
+    # --- CableGroupBase hooks -----------------------------------------------------------------
+    def _apply(self, index: int, mode: CableMode, setpoint: float) -> None:
+        assert self.bank is not None  # read-only groups never get here (the base refuses them)
+        r = self._radius[index]
+        if mode is CableMode.POSITION:
+            self.bank.set_command(index, MODE_POSITION, setpoint / r)
+        elif mode is CableMode.SPEED:
+            self.bank.set_command(index, MODE_SPEED, setpoint / r)
+        elif mode is CableMode.FORCE:
+            self.bank.set_command(index, MODE_CURRENT, -setpoint * r / self._kt[index])
+        else:
+            self.bank.set_command(index, MODE_RELAXED, 0.0)
+
+    def _advance(self, now_s: float) -> None:
+        if self._epoch_s is None:
+            self._epoch_s = now_s - self.world.time_s
+        behind = now_s - self._epoch_s - self.world.time_s
+        if behind > MAX_CATCH_UP_S:
+            self._epoch_s += behind - MAX_CATCH_UP_S
+        self.world.step_until(now_s - self._epoch_s)
+
+    def _stamp_s(self) -> float:
+        return (self._epoch_s or 0.0) + self.world.time_s
+
+    def _read(self) -> Sequence[CableReading]:
+        if self.bank is None:
+            return self._read_sliders()
+        b = self.bank
+        fb = self.sensors.encode(b.angle_rad, b.speed_rad_s, b.current_a, self.world.time_s)
+        length, speed, tension, current = self.sensors.decode(fb)
+        return [CableReading(float(length[i]), float(speed[i]), float(tension[i]), float(current[i]),
+                             float(fb.temp_c[i])) for i in range(b.n)]
+
+    # --- the world's extras -------------------------------------------------------------------
+    def set_mount_pose(self, position_m: tuple[float, float, float],
+                       quat_wxyz: tuple[float, float, float, float]) -> None:
+        """Place the mount (world frame, z up, ENU) for the next steps."""
+        self.world.set_mount_pose(position_m, quat_wxyz)
+
+    def add_object(self, spec: dict[str, Any]) -> str:
+        """Add an object to the scene (see spirob_fleet.sim.objects); returns its name."""
+        return self.world.add_object(spec)
+
+    def remove_object(self, name: str) -> None:
+        """Take an object out of the scene."""
+        self.world.remove_object(name)
+
+    def object_poses(self) -> dict[str, tuple[tuple[float, float, float], tuple[float, float, float, float]]]:
+        """World pose of every object: position (m), quaternion (w, x, y, z)."""
+        return self.world.object_poses()
+
+    def body_points(self) -> np.ndarray:
+        """World positions (m) of each unit's tip-side joint, tip first (arms one after another)."""
+        return self.world.body_points()
+
+    def contact_force_n(self, object_name: str) -> float:
+        """Total normal contact force (N) between an object and the arm(s)."""
+        return self.world.contact_force_n(object_name)
+
+    def set_sliders(self, lengths_m: Sequence[float]) -> None:
+        """Read-only micro gripper: move the pen's sliders (paid-out cable length per cable, m)."""
+        if self.bank is not None:
+            raise CommandError(f"{self.info.device} has motors, not sliders", device=self.info.device,
+                               hint="command its cables instead")
+        if len(lengths_m) != len(self._tendons):
+            raise SetpointOutOfRange(f"{self.info.device}: {len(lengths_m)} slider lengths for "
+                                     f"{len(self._tendons)} cables", device=self.info.device)
+        for c, value in zip(self.info.cables, lengths_m, strict=True):
+            if not (math.isfinite(value) and c.limits.min_length_m <= value <= c.limits.max_length_m):
+                raise SetpointOutOfRange(
+                    f"{self.info.device}/{c.name}: slider at {value} m is outside "
+                    f"[{c.limits.min_length_m}, {c.limits.max_length_m}] m", device=self.info.device,
+                    hint="stay within the limits in the device file")
+        self._sliders = np.asarray(lengths_m, float)
+        self._apply_sliders()
+
+    def rebind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Re-apply the sliders after the world recompiled its model."""
+        del model, data
+        self._apply_sliders()
+
+    # --- internals ----------------------------------------------------------------------------
+    def _actuator_of(self, tendon_id: int) -> int:
+        model = self.world.model
+        for a in range(model.nu):
+            if int(model.actuator_trnid[a, 0]) == tendon_id and \
+                    int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_TENDON):
+                return a
+        raise ConfigError(f"tendon {tendon_id} has no motor in the model")
+
+    def _apply_sliders(self) -> None:
+        scale = self.world.scale
+        rng = self.world.model.tendon_range
+        for k, tids in enumerate(self._tendons):
+            for t in tids:
+                rng[t, 1] = self._zero[k] + self._sliders[k] * scale
+
+    def _read_sliders(self) -> list[CableReading]:
+        m, d, scale = self.world.model, self.world.data, self.world.scale
+        tension = np.zeros(len(self._tendons))
+        for i in range(d.nefc):
+            if int(d.efc_type[i]) == int(mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON):
+                for k, tids in enumerate(self._tendons):
+                    if int(d.efc_id[i]) in tids:
+                        tension[k] += abs(float(d.efc_force[i]))
+        del m
+        out = []
+        for k, tids in enumerate(self._tendons):
+            t = tids[0]
+            out.append(CableReading((float(d.ten_length[t]) - self._zero[k]) / scale,
+                                    float(d.ten_velocity[t]) / scale, float(tension[k]) / scale**2, 0.0))
+        return out
