@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from spirob_fleet.atomic import write_bytes_atomic
 from spirob_fleet.design import equations as eq
 from spirob_fleet.design.mesh import Mesh
 from spirob_fleet.design.model import SpiralDesign
@@ -19,19 +18,6 @@ from spirob_fleet.errors import DesignError
 _STL_DTYPE = np.dtype(
     [("normal", "<f4", (3,)), ("v0", "<f4", (3,)), ("v1", "<f4", (3,)), ("v2", "<f4", (3,)), ("attr", "<u2")]
 )
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write via a temporary file and rename, so a crash never leaves half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def stl_bytes(mesh: Mesh, *, scale: float = 1000.0, name: str = "spirob") -> bytes:
@@ -50,7 +36,7 @@ def stl_bytes(mesh: Mesh, *, scale: float = 1000.0, name: str = "spirob") -> byt
 def write_stl(path: str | Path, mesh: Mesh, *, name: str = "spirob") -> Path:
     """Write a binary STL in millimetres."""
     path = Path(path)
-    _atomic_write(path, stl_bytes(mesh, name=name))
+    write_bytes_atomic(path, stl_bytes(mesh, name=name))
     return path
 
 
@@ -128,7 +114,7 @@ def svg_text(design: SpiralDesign) -> str:
 def write_svg(path: str | Path, design: SpiralDesign) -> Path:
     """Write the 2-D pattern as SVG (mm)."""
     path = Path(path)
-    _atomic_write(path, svg_text(design).encode())
+    write_bytes_atomic(path, svg_text(design).encode())
     return path
 
 

@@ -34,7 +34,7 @@ def register_leaf(step_type: str, factory: LeafFactory) -> None:
 
 
 def _load_extensions() -> None:
-    from spirob_fleet.mission import strategies  # noqa: F401  (registers the strategies' behaviours)
+    from spirob_fleet.mission import drone_step, strategies  # noqa: F401  (they register their behaviours)
 
 
 def check_buildable(steps: list[Any]) -> None:

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
-import math
-import os
-import tempfile
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
+
+from spirob_fleet.atomic import jsonable, write_json_atomic
+
+__all__ = ["StepRecord", "write_json_atomic"]
 
 
 @dataclass
@@ -44,7 +43,7 @@ class StepRecord:
             "duration_s": self.duration_s,
             "attempts": self.attempts,
             "message": self.message,
-            "measured": _jsonable(self.measured),
+            "measured": jsonable(self.measured),
         }
         if self.children:
             out["children"] = [c.to_dict() for c in self.children]
@@ -59,29 +58,3 @@ class StepRecord:
             yield from child.walk()
         if self.recovery is not None:
             yield from self.recovery.walk()
-
-
-def _jsonable(value: Any) -> Any:
-    if hasattr(value, "tolist"):
-        value = value.tolist()
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
-def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
-    """Write JSON through a temporary file and a rename: a reader never sees half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(_jsonable(data), f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

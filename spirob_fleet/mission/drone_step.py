@@ -1,0 +1,92 @@
+"""The `drone` step: one DroneLink action, run on a worker thread so the mission keeps ticking.
+
+A DroneLink call blocks until the autopilot acknowledged it *and* telemetry confirmed it (a go-to is
+done when the vehicle is there). The behaviour starts that call on its own thread and reports
+RUNNING until it returns; a typed DroneError fails the step with its MAV_RESULT in the measured values.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Any
+
+from spirob_fleet.errors import SpirobError
+from spirob_fleet.mission.behaviour import Behaviour, Status
+from spirob_fleet.mission.build import register_leaf
+from spirob_fleet.mission.context import MissionContext, MissionError
+
+DEFAULT_TIMEOUT_S = {"arm": 10.0, "takeoff": 60.0, "goto": 90.0, "yaw": 30.0, "land": 120.0, "rtl": 240.0}
+
+
+def _call(link: Any, step: Any) -> dict[str, Any]:
+    """Run the action on the link (blocking) and return what it measured."""
+    timeout = step.timeout_s or DEFAULT_TIMEOUT_S.get(step.action, 30.0)
+    action = step.action
+    if action == "arm":
+        link.set_mode("guided")
+        state = link.arm(timeout_s=timeout)
+    elif action == "takeoff":
+        state = link.takeoff(step.altitude_m, timeout_s=timeout)
+    elif action == "goto":
+        n, e, d = step.position_ned_m
+        state = link.goto_ned(n, e, d, tolerance_m=step.tolerance_m, timeout_s=timeout)
+    elif action == "hold":
+        report = link.hold(step.duration_s or 0.0, tolerance_m=step.tolerance_m)
+        return {
+            "max_error_m": report.max_error_m,
+            "samples": report.samples,
+            "point_ned_m": list(report.point_ned_m),
+            "held_s": report.duration_s,
+        }
+    elif action == "yaw":
+        state = link.set_yaw(math.degrees(step.yaw_rad), timeout_s=timeout)
+    elif action == "land":
+        state = link.land(timeout_s=timeout)
+    elif action == "rtl":
+        state = link.rtl(timeout_s=timeout)
+    elif action == "disarm":
+        state = link.disarm(timeout_s=timeout)
+    else:  # the spec's Literal makes this unreachable for validated steps
+        raise MissionError(f"unknown drone action {action!r}")
+    return {"position_ned_m": list(state.position_ned_m), "mode": state.mode, "armed": state.armed}
+
+
+class DroneBehaviour(Behaviour):
+    """Start the DroneLink call on a thread; succeed or fail when it returns."""
+
+    def start(self, ctx: MissionContext) -> None:
+        link = ctx.drones.get(self.step.device)
+        if link is None:
+            raise MissionError(
+                f"no MAVLink link to {self.step.device!r}",
+                hint="run the mission with the drone's device file in the devices folder",
+            )
+        self.outcome: dict[str, Any] | SpirobError | None = None
+        self._done = threading.Event()
+
+        def work() -> None:
+            try:
+                self.outcome = _call(link, self.step)
+            except SpirobError as exc:
+                self.outcome = exc
+            finally:
+                self._done.set()
+
+        self._thread = threading.Thread(target=work, name=f"drone-{self.step.action}", daemon=True)
+        self._thread.start()
+
+    def update(self, ctx: MissionContext) -> Status:
+        if not self._done.is_set():
+            return Status.RUNNING
+        if isinstance(self.outcome, SpirobError):
+            exc = self.outcome
+            self.measured["error"] = type(exc).__name__
+            result = getattr(exc, "result", None)
+            if result is not None:
+                self.measured["mav_result"] = result
+            return self.fail(exc.message)
+        return self.succeed(f"{self.step.action} done", **(self.outcome or {}))
+
+
+register_leaf("drone", DroneBehaviour)
