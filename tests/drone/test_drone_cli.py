@@ -1,0 +1,32 @@
+"""`spirob-fleet drone …`: status and fly against a sim process; bad input is a message, not a traceback."""
+
+from __future__ import annotations
+
+import json
+
+from spirob_fleet.cli import main
+
+
+def test_status_and_fly_against_the_sim(vehicle_sim, capsys):
+    sim = vehicle_sim("--prearm-delay", "0.2", "--time-scale", "3")
+    assert main(["drone", "status", "--url", sim.url, "--timeout", "20"]) == 0
+    state = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert (
+        state["autopilot"] == "ardupilot" and state["armed"] is False and state["landed_state"] == "on_ground"
+    )
+    assert (
+        main(["drone", "fly", "--url", sim.url, "wait:0.2", "mode:guided", "arm", "takeoff:2", "land"]) == 0
+    )
+    last = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert last["armed"] is False and last["mode"] == "land"
+
+
+def test_bad_cli_input_is_a_clear_error(capsys, tmp_path):
+    assert main(["drone", "fly", "--url", "udpout:127.0.0.1:9", "goto:1,2"]) == 2
+    assert "fly step 'goto:1,2' is not understood" in capsys.readouterr().err
+    assert main(["drone", "sim", "--listen", "tcp:127.0.0.1:5760", "--duration", "0.1"]) == 2
+    assert "listen" in capsys.readouterr().err
+    assert main(["drone", "status"]) == 2
+    assert "--device" in capsys.readouterr().err
+    assert main(["drone", "status", "--device", str(tmp_path / "nope.yaml")]) == 2
+    assert "not found" in capsys.readouterr().err
