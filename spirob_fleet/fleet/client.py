@@ -251,10 +251,10 @@ class FleetClient:
                     self.keys.cmd(device), target=zenoh.QueryTarget.ALL, timeout=timeout_s
                 )
                 self._queriers[(device, timeout_s)] = querier
-        replies = querier.get(payload=payload)
-        for reply in replies:
-            if reply.ok is not None:
-                return codec.decode_json(reply.ok.payload.to_bytes())["result"]
+        for reply in querier.get(payload=payload):
+            sample = reply.ok
+            if sample is not None:
+                return codec.decode_json(sample.payload.to_bytes())["result"]
             codec.raise_error(reply.err.payload.to_bytes(), device)
         if device not in self.alive:
             raise UnknownDevice(

@@ -1,0 +1,58 @@
+"""The fleet CLI end to end: `up` starts a router and agents and stops them all on SIGTERM;
+`status --once --json` and `cmd` talk to them; errors exit non-zero with the typed message."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+from fleetproc import DEVICES, ROOT, free_tcp_port, stop_process
+
+CLI = [sys.executable, "-m", "spirob_fleet.cli"]
+
+
+def _run(*args: str, timeout_s: float = 30) -> subprocess.CompletedProcess:
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout_s, cwd=ROOT)
+
+
+def test_up_status_cmd_and_clean_stop():
+    endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
+    files = [str(DEVICES / "planar_arm.yaml"), str(DEVICES / "rigid_arm.yaml")]
+    up = subprocess.Popen(
+        [*CLI, "up", "--backend", "ideal", "--listen", endpoint, "--only", *files],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=ROOT,
+    )
+    try:
+        rows: list = []
+        deadline = time.monotonic() + 40
+        while time.monotonic() < deadline and len(rows) < 2:
+            out = _run("status", "--once", "--json", "--connect", endpoint)
+            rows = json.loads(out.stdout.strip() or "[]") if out.returncode == 0 else []
+        assert sorted(r["device"] for r in rows) == ["planar_arm", "rigid_arm"]
+        assert {r["lifecycle"] for r in rows} == {"configured"}
+        assert _run("cmd", "planar_arm", "--connect", endpoint, "activate").returncode == 0
+        bad = _run("cmd", "planar_arm", "--connect", endpoint, "cable", "left", "position", "-9")
+        assert bad.returncode == 2
+        assert "outside [-0.25, 0.05] m" in bad.stderr and "hint:" in bad.stderr
+        ghost = _run("cmd", "ghost", "--connect", endpoint, "--timeout-s", "1", "info")
+        assert ghost.returncode == 2 and "no device 'ghost'" in ghost.stderr
+        up.send_signal(signal.SIGTERM)
+        out, _ = up.communicate(timeout=20)
+        assert up.returncode == 0
+        assert "agent planar_arm stopped" in out and "agent rigid_arm stopped" in out
+    finally:
+        stop_process(up)
+
+
+def test_agent_with_a_bad_device_file_fails_clearly(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\nkind: cable_group\ndesign: fig3_planar\ncables: []\n")
+    out = _run("agent", str(bad), "--connect", "tcp/127.0.0.1:1")
+    assert out.returncode == 2
+    assert "bad.yaml" in out.stderr and "cables" in out.stderr
