@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from itertools import chain
 from operator import attrgetter
 from pathlib import Path
 from typing import Any
@@ -15,11 +16,17 @@ from spirob_fleet.recording import paths
 from spirob_fleet.recording.errors import RecordingError
 from spirob_fleet.recording.stream import ProcessRecorder
 
-FLUSH_INTERVAL_S = 0.5
-"""Default batching interval of telemetry (wall time): a crash loses at most this much of it,
-plus rerun's own file-writer latency (measured under 0.1 s, see tests/recording/test_crash.py)."""
+FLUSH_INTERVAL_S = 1.0
+"""Default batching interval of telemetry (wall time): a crash loses at most this much of it, plus
+rerun's own file-writer latency (tests/recording/test_crash.py SIGKILLs a 1 kHz writer and checks).
+Each flush costs about 1 ms of CPU whatever its size (six send_columns), so at 1 kHz a 1 s interval
+keeps the recorder near 3-4 µs per sample; events and body poses are not batched by us (rerun's
+own batcher writes them within its 200 ms tick)."""
 
 _READING = attrgetter("length_m", "speed_m_s", "tension_n", "motor_current_a", "motor_temp_c")
+_CABLES = attrgetter("cables")
+_STAMP = attrgetter("stamp_s")
+_SETPOINTS = attrgetter("setpoints")
 _READING_FIELDS = ("length_m", "speed_m_s", "tension_n", "motor_current_a", "motor_temp_c")
 
 
@@ -29,10 +36,13 @@ class DeviceRecorder(ProcessRecorder):
     `state()` only appends to a list (about a microsecond); every `flush_interval_s` of wall time the
     batch goes out as one send_columns per field, all cables in it, on both the device clock and wall time.
     Call `state`, `body` and `flush` from one thread (the telemetry loop); `event` from any thread.
+    With `log_changes` (default) lifecycle, fault and mode changes seen in the states are logged as
+    events; a caller that reports those through `event()` itself (the DeviceAgent) passes False.
     """
 
     def __init__(self, run_dir: Path, recording_id: str, group_info: GroupInfo, *,
-                 flush_interval_s: float = FLUSH_INTERVAL_S, process: str | None = None) -> None:
+                 flush_interval_s: float = FLUSH_INTERVAL_S, process: str | None = None,
+                 log_changes: bool = True) -> None:
         if not (flush_interval_s > 0 and math.isfinite(flush_interval_s)):
             raise RecordingError(f"flush_interval_s must be > 0, got {flush_interval_s}")
         self.info = group_info
@@ -44,6 +54,7 @@ class DeviceRecorder(ProcessRecorder):
         self._entities = [paths.telemetry(self.device, f) for f in (*self._fields, "setpoint")]
         super().__init__(run_dir, recording_id, process or f"agent-{self.device}", device=self.device)
         self.flush_interval_s = float(flush_interval_s)
+        self.log_changes = log_changes
         self._states: list[GroupState] = []
         self._walls: list[float] = []
         self._next_flush_s = -math.inf
@@ -65,7 +76,8 @@ class DeviceRecorder(ProcessRecorder):
         self._states.append(state)
         self._walls.append(wall_s)
         self._last_stamp_s = state.stamp_s
-        if state.lifecycle is not self._lifecycle or state.fault != self._fault or state.modes != self._modes:
+        if self.log_changes and (state.lifecycle is not self._lifecycle or state.fault != self._fault
+                                 or state.modes != self._modes):
             self._on_change(state, wall_s)
         if wall_s >= self._next_flush_s:
             if self._next_flush_s == -math.inf:
@@ -94,10 +106,12 @@ class DeviceRecorder(ProcessRecorder):
         if states and not self._closed:
             self._states, self._walls = [], []
             n, n_cables = len(states), len(self._cables)
-            stamps = np.fromiter((s.stamp_s for s in states), np.float64, n)
-            readings = np.array([_READING(r) for s in states for r in s.cables], np.float64)
-            readings = readings.reshape(n, n_cables, len(_READING_FIELDS))
-            setpoints = np.array([s.setpoints for s in states], np.float64).reshape(n, n_cables)
+            k = len(_READING_FIELDS)
+            stamps = np.fromiter(map(_STAMP, states), np.float64, n)
+            flat = chain.from_iterable(map(_READING, chain.from_iterable(map(_CABLES, states))))
+            readings = np.fromiter(flat, np.float64, n * n_cables * k).reshape(n, n_cables, k)
+            setpoints = np.fromiter(chain.from_iterable(map(_SETPOINTS, states)), np.float64,
+                                    n * n_cables).reshape(n, n_cables)
             indexes = [rr.TimeColumn(paths.DEVICE_TIMELINE, duration=stamps),
                        rr.TimeColumn(paths.WALL_TIMELINE, timestamp=np.asarray(walls, np.float64))]
             lengths = [n_cables] * n

@@ -52,7 +52,7 @@ def test_sigkilled_agent_file_reads_and_loses_at_most_one_flush(tmp_path):
         last = -1
         for line in proc.stdout:
             last = int(line)
-            if last >= 1700:  # 1.7 s recorded: several flushes done, one in the buffer
+            if last >= 2600:  # 2.6 s recorded: two flushes done, one in the buffer
                 break
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)

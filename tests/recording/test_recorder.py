@@ -185,3 +185,14 @@ def test_closed_files_have_a_footer(written_run):
         f = RrdFile(written_run.run.dir / name)
         assert f.complete and not f.repaired
         assert math.isfinite(len(RrdReader(f.path).store()))
+
+
+def test_log_changes_off_leaves_events_to_the_caller(tmp_path):
+    from spirob_fleet.cable.models import Lifecycle
+
+    with DeviceRecorder(tmp_path, "rid", arm_info(), log_changes=False) as d:
+        d.state(arm_state(0.0, Lifecycle.CONFIGURED), 1.0)
+        d.state(arm_state(0.001, Lifecycle.FAULT, "boom"), 1.001)
+        d.event("fault", "boom", 1.001, {"fault": "boom"}, level="ERROR")
+    events = RrdFile(d.path).events(paths.device_events("arm2"))
+    assert [e.kind for e in events] == ["fault"]
