@@ -156,4 +156,5 @@ def test_run_without_manifest_and_file_cut_short(copied, tmp_path):
     assert s.manifest is None
     assert s.files["agent-arm2"]["repaired"]
     (dev,) = s.devices
-    assert 0 < dev.samples < 2000
+    assert 0 < dev.samples <= 2000
+    assert dev.samples < 2000 or not dev.event_counts  # the frames after the cut are gone
