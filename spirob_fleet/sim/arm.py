@@ -28,7 +28,21 @@ from spirob_fleet.sim.elastic import TPU95A_MODULUS_PA, joint_elastics
 ARM_RGBA = (0.25, 0.55, 0.85, 1.0)
 MOTOR_TICK_S = 0.001
 LIMIT_TIMECONST_TICKS = 3.0
-"""Joint limits (units touching) are stiff: their time constant is a few physics steps."""
+"""Joint limits (units touching) and contacts are stiff: their time constant is a few physics steps.
+
+MuJoCo's soft constraints give way in proportion to the acceleration the load would cause; the tip
+units weigh milligrams, so the default time constant (20 ms) and impedance (0.95) would let a
+tensioned tip sink centimetres into an object or far past its bend limit."""
+
+
+def contact_solref(substeps: int = 1) -> list[float]:
+    """solref of the arm's contacts and limits: a few physics steps, critically damped."""
+    return [LIMIT_TIMECONST_TICKS * MOTOR_TICK_S / substeps, 1.0]
+
+
+def contact_solimp(scale: float = 1.0) -> list[float]:
+    """solimp of the arm's contacts and limits: nearly hard (0.9999) beyond 1 mm."""
+    return [0.99, 0.9999, 0.001 * scale, 0.5, 2.0]
 
 
 @dataclass(frozen=True, slots=True)
@@ -134,13 +148,14 @@ def add_arm(spec: mujoco.MjSpec, design, prefix: str, parent: mujoco.MjsBody,
                                damping=el.damping_nms_rad, armature=el.armature_kg_m2,
                                range=[-u.max_bend_rad, u.max_bend_rad],
                                limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                               solref_limit=[LIMIT_TIMECONST_TICKS * MOTOR_TICK_S / options.substeps, 1.0],
-                               solimp_limit=[0.99, 0.9999, 0.001 * options.scale, 0.5, 2.0])
+                               solref_limit=contact_solref(options.substeps),
+                               solimp_limit=contact_solimp(options.scale))
         mesh = spec.add_mesh(name=f"{prefix}m{i}")
         mesh.uservert = _unit_vertices(u, n_cables).ravel().tolist()
         body.add_geom(name=f"{prefix}g{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name,
                       mass=u.mass_kg, friction=[options.friction, 0.005, 0.0001], condim=4,
-                      rgba=list(ARM_RGBA))
+                      rgba=list(ARM_RGBA), solref=contact_solref(options.substeps),
+                      solimp=contact_solimp(options.scale))
         for c in range(n_cables):
             body.add_site(name=f"{prefix}h{i}_{c}", pos=u.hole_positions_m[c].tolist(),
                           size=[0.001 * options.scale])

@@ -140,7 +140,7 @@ def volume_m3(obj: Any) -> float:
     return base + math.pi * obj.diameter_m * obj.height_m * obj.wall_m
 
 
-def add_object(spec: mujoco.MjSpec, obj: Any, name: str) -> None:
+def add_object(spec: mujoco.MjSpec, obj: Any, name: str, solref: list[float], solimp: list[float]) -> None:
     """Add the object's body (free or fixed) and geoms to a model spec, named `name`."""
     body = spec.worldbody.add_body(name=name, pos=list(obj.position_m), quat=list(obj.quat_wxyz))
     if not obj.fixed:
@@ -156,7 +156,7 @@ def add_object(spec: mujoco.MjSpec, obj: Any, name: str) -> None:
         else:
             kwargs["pos"] = pose.get("pos", [0, 0, 0])
             kwargs["quat"] = pose.get("quat", [1, 0, 0, 0])
-        body.add_geom(name=f"{name}_g{i}", condim=4, **kwargs)
+        body.add_geom(name=f"{name}_g{i}", condim=4, solref=solref, solimp=solimp, **kwargs)
 
 
 def _geoms(obj: Any):

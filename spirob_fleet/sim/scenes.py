@@ -18,7 +18,7 @@ from typing import Any
 import mujoco
 
 from spirob_fleet.errors import SceneError
-from spirob_fleet.sim.arm import ArmHandle, ArmOptions, add_arm
+from spirob_fleet.sim.arm import ArmHandle, ArmOptions, add_arm, contact_solimp, contact_solref
 from spirob_fleet.sim.options import SimOptions
 from spirob_fleet.sim.world import MOTOR_TICK_S, SceneParts
 
@@ -54,7 +54,8 @@ def _new_spec(options: SimOptions, scale: float) -> mujoco.MjSpec:
     if options.table:
         spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_PLANE,
                                 size=[5 * scale, 5 * scale, 0.1],
-                                friction=[TABLE_FRICTION, 0.005, 0.0001], rgba=[0.6, 0.6, 0.6, 1])
+                                friction=[TABLE_FRICTION, 0.005, 0.0001], rgba=[0.6, 0.6, 0.6, 1],
+                                solref=contact_solref(options.substeps or 1), solimp=contact_solimp(scale))
     return spec
 
 

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from spirob_fleet.errors import SceneError
-from spirob_fleet.sim.arm import ArmHandle
+from spirob_fleet.sim.arm import ArmHandle, contact_solimp, contact_solref
 from spirob_fleet.sim.drive import CableDrive
 from spirob_fleet.sim.objects import add_object, parse_object, scaled
 
@@ -119,7 +119,8 @@ class World:
         name = obj.name or self._free_name(obj.kind)
         if name in self._objects:
             raise SceneError(f"an object named {name!r} is already in the scene", hint="give another name")
-        add_object(self.spec, scaled(obj, self.scale), name)
+        add_object(self.spec, scaled(obj, self.scale), name, contact_solref(self.substeps),
+                   contact_solimp(self.scale))
         self._recompile()
         geoms = frozenset(g for g in range(self.model.ngeom)
                           if int(self.model.geom_bodyid[g]) == self.model.body(name).id)
