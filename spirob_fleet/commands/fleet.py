@@ -135,12 +135,34 @@ def _cmd_up(args: argparse.Namespace) -> int:
     children: list[tuple[str, subprocess.Popen]] = []
     try:
         print(f"router listening on {', '.join(router_net.listen)}", flush=True)
+        local = [e.replace("0.0.0.0", "127.0.0.1") for e in router_net.listen]
         for path, config in configs:
-            cmd = [sys.executable, "-m", "spirob_fleet.cli", "agent", str(path), "--fleet", args.fleet]
-            for endpoint in router_net.listen:
-                cmd += ["--connect", endpoint.replace("0.0.0.0", "127.0.0.1")]
-            if args.backend and config.kind is DeviceKind.CABLE_GROUP:
-                cmd += ["--backend", args.backend]
+            if config.kind is DeviceKind.DRONE:  # the drone area's own process: vehicle sim + pose bridge
+                cmd = [
+                    sys.executable,
+                    "-m",
+                    "spirob_fleet.cli",
+                    "drone",
+                    "sim",
+                    "--device",
+                    str(path),
+                    "--fleet",
+                    args.fleet,
+                    *(x for e in local for x in ("--zenoh-connect", e)),
+                ]
+            else:
+                cmd = [
+                    sys.executable,
+                    "-m",
+                    "spirob_fleet.cli",
+                    "agent",
+                    str(path),
+                    "--fleet",
+                    args.fleet,
+                    *(x for e in local for x in ("--connect", e)),
+                ]
+                if args.backend and config.kind is DeviceKind.CABLE_GROUP:
+                    cmd += ["--backend", args.backend]
             children.append((config.name, subprocess.Popen(cmd)))
         print(
             f"started {len(children)} agents: {', '.join(n for n, _ in children)} (Ctrl-C stops all)",
