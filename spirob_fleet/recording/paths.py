@@ -7,6 +7,7 @@ Layout of one run (all processes share one recording id, each writes its own .rr
     /devices/<dev>                          static: kind, cables (comma-separated), read_only
     /devices/<dev>/events                   TextLog + kind/data_json (contact, limit, fault, lifecycle…)
     /devices/<dev>/body                     LineStrips3D centre line + Boxes3D units (m)
+    /devices/<dev>/pose, …/trajectory       pose mounts: Transform3D, Points3D on both timelines
     /mission/log                            TextLog of the mission engine
     /mission/steps/<step>                   TextLog + event/step_kind/outcome/devices_json/measured_json
     /mission/step_index                     Scalars: index of the running step (a timeline of steps)
@@ -78,6 +79,16 @@ def device_events(device: str) -> str:
 def device_body(device: str) -> str:
     """/devices/<dev>/body."""
     return f"{device_root(device)}/body"
+
+
+def device_pose(device: str) -> str:
+    """/devices/<dev>/pose (pose mounts: Transform3D)."""
+    return f"{device_root(device)}/pose"
+
+
+def device_trajectory(device: str) -> str:
+    """/devices/<dev>/trajectory (pose mounts: Points3D, one per sample)."""
+    return f"{device_root(device)}/trajectory"
 
 
 def device_of(path: str) -> str | None:

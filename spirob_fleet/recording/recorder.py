@@ -7,10 +7,26 @@ runs/<run_id>/<process>.rrd and no viewer.
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Any
+
+from spirob_fleet.cable.models import GroupInfo
 from spirob_fleet.recording.device import FLUSH_INTERVAL_S, DeviceRecorder
 from spirob_fleet.recording.drone_recorder import DroneRecorder
 from spirob_fleet.recording.mission_recorder import SHAPES, MissionRecorder
+from spirob_fleet.recording.mount_recorder import MountRecorder
 from spirob_fleet.recording.stream import ProcessRecorder
 
 __all__ = ["FLUSH_INTERVAL_S", "SHAPES", "DeviceRecorder", "DroneRecorder", "MissionRecorder",
-           "ProcessRecorder"]
+           "MountRecorder", "ProcessRecorder", "agent_recorder"]
+
+
+def agent_recorder(run_dir: str | Path, recording_id: str, info: Any) -> DeviceRecorder | MountRecorder:
+    """The DeviceAgent's recorder_factory: DeviceRecorder for a cable group, MountRecorder for a mount.
+
+    Lifecycle/mode/fault changes are not detected here (log_changes=False): the agent reports them
+    through `event()` itself.
+    """
+    if isinstance(info, GroupInfo):
+        return DeviceRecorder(Path(run_dir), recording_id, info, log_changes=False)
+    return MountRecorder(Path(run_dir), recording_id, info, log_changes=False)

@@ -89,11 +89,27 @@ class RunSummary:
     start_wall_s: float
 
 
-def _device_summary(f: RrdFile, device: str) -> DeviceSummary:
+def _mount_samples(f: RrdFile, s: DeviceSummary) -> None:
+    dev: list[float] = []
+    wall: list[float] = []
+    for _, rb in f.batches(paths.device_pose(s.device), is_static=False):
+        if "Transform3D:translation" in rb.schema.names:
+            s.samples += len(rb)
+            dev.extend(rb.column(paths.DEVICE_TIMELINE).cast("int64").to_numpy() / 1e9)
+            wall.extend(rb.column(paths.WALL_TIMELINE).cast("int64").to_numpy() / 1e9)
+    if dev:
+        s.device_span_s, s.wall_span_s = (min(dev), max(dev)), (min(wall), max(wall))
+
+
+def _device_summary(f: RrdFile, device: str, mount: bool = False) -> DeviceSummary:
     meta = f.static_values(paths.device_root(device))
     cables = [c for c in str(meta.get("cables") or "").split(",") if c]
     s = DeviceSummary(device=device, kind=str(meta.get("kind") or "?"), file=f.path.name,
                       complete=f.complete, cables=cables)
+    if mount:
+        _mount_samples(f, s)
+        _add_events(f, s)
+        return s
     dev, wall, vals = f.series(paths.telemetry(device, "tension_n"))
     if len(vals):
         s.samples = len(vals)
@@ -106,12 +122,16 @@ def _device_summary(f: RrdFile, device: str) -> DeviceSummary:
                 continue
             k = int(np.nanargmax(col))
             s.peaks.append(PeakTension(name, float(col[k]), float(wall[k]), float(dev[k])))
-    for e in f.events(paths.device_events(device)):
+    _add_events(f, s)
+    return s
+
+
+def _add_events(f: RrdFile, s: DeviceSummary) -> None:
+    for e in f.events(paths.device_events(s.device)):
         s.event_counts[e.kind] = s.event_counts.get(e.kind, 0) + 1
         for group, kinds in EVENT_GROUPS.items():
             if e.kind in kinds:
                 s.events.setdefault(group, []).append(e)
-    return s
 
 
 def _steps(f: RrdFile) -> list[StepSummary]:
@@ -162,8 +182,10 @@ def summarize_run(run_dir: Path) -> RunSummary:
         ents = f.entity_paths()
         file_info[process] = {"file": path.name, "bytes": path.stat().st_size, "complete": f.complete,
                               "repaired": f.repaired, "recording_id": f.recording_id}
-        for dev in sorted({paths.parse_telemetry(e)[0] for e in ents if paths.parse_telemetry(e)}):
-            devices.append(_device_summary(f, dev))
+        cable_devs = {paths.parse_telemetry(e)[0] for e in ents if paths.parse_telemetry(e)}
+        mounts = {paths.device_of(e) for e in ents if paths.device_of(e) and e.endswith("/pose")} - cable_devs
+        for dev in sorted(cable_devs | mounts):
+            devices.append(_device_summary(f, dev, mount=dev in mounts))
         if any(e.startswith(paths.MISSION_STEPS) for e in ents):
             steps.extend(_steps(f))
         for drone in sorted({e.split("/")[2] for e in ents if e.startswith("/drone/")}):
