@@ -28,6 +28,8 @@ log = logging.getLogger(__name__)
 RecorderFactory = Callable[[str, str, Any], Any]
 """recorder_factory(run_dir, recording_id, group_info) → object with .state(), .event(), .close()."""
 
+COMMAND_YIELD_S = 0.02
+"""A slow backend (a loaded simulation) pauses its loop this long at most to let a command in."""
 SLEEP_SPIN_S = 0.004
 """Below this, wait with time.sleep (precise); above it, with the stop event (responsive)."""
 
@@ -74,6 +76,7 @@ class DeviceAgent:
         self.overruns = 0
         self._ops = OpHandler(self)
         self._event_pub: Any = None
+        self._waiting = 0
 
     # --- lifecycle of the agent itself ---------------------------------------------------------------
     def start(self) -> DeviceAgent:
@@ -158,6 +161,9 @@ class DeviceAgent:
         period = 1.0 / self._hz
         next_t = self._clock()
         while not self._stop.is_set():
+            yield_until = self._clock() + COMMAND_YIELD_S
+            while self._waiting > 0 and self._clock() < yield_until:
+                time.sleep(0.0002)
             try:
                 self._tick()
             except Exception as exc:  # a backend bug must not kill telemetry silently
@@ -282,7 +288,11 @@ class DeviceAgent:
     # --- Zenoh callbacks ---------------------------------------------------------------------------
     def _on_query(self, query: Any) -> None:
         raw = query.payload.to_bytes() if query.payload is not None else b""
-        ok, payload, events = self._ops.handle(raw)
+        self._waiting += 1  # the loop lets a waiting command take the lock first (locks are not fair)
+        try:
+            ok, payload, events = self._ops.handle(raw)
+        finally:
+            self._waiting -= 1
         if ok:
             query.reply(query.key_expr, payload)
         else:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from spirob_fleet.cable.models import CableMode, CableReading, GroupState, Lifecycle
-from spirob_fleet.errors import COMMAND_ERRORS, CommandError
+from spirob_fleet.errors import COMMAND_ERRORS, CommandError, DeviceTimeout
 
 LIFECYCLES: tuple[Lifecycle, ...] = tuple(Lifecycle)
 MODES: tuple[CableMode, ...] = tuple(CableMode)
@@ -161,6 +161,11 @@ def raise_error(payload: bytes, device: str) -> None:
     try:
         data = decode_json(payload)
     except ValueError:
-        raise CommandError(f"{device}: {bytes(payload).decode(errors='replace')}", device=device) from None
+        text = bytes(payload).decode(errors="replace")
+        if text.strip().lower() == "timeout":  # zenoh's own error reply when no answer came in time
+            raise DeviceTimeout(
+                f"{device} did not answer in time", hint="is its backend overloaded?"
+            ) from None
+        raise CommandError(f"{device}: {text}", device=device) from None
     cls = FLEET_ERRORS.get(str(data.get("code")), CommandError)
     raise cls(str(data.get("message")), device=data.get("device") or device, hint=data.get("hint"))

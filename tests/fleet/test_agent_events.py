@@ -109,7 +109,7 @@ SLOW_S = 15.0  # scene edits rebuild the MuJoCo model: seconds on a loaded 2-cor
 def test_sim_backend_serves_scene_ops_and_follows_its_mount(agent_and_client, router_endpoint):
     agent, client = agent_and_client
     name = agent.name
-    info = client.info(name)
+    info = client.command(name, "info", timeout_s=SLOW_S)
     assert info["follows_mount"] and "add_object" in info["scene_ops"]
     obj = client.command(
         name,
@@ -117,29 +117,28 @@ def test_sim_backend_serves_scene_ops_and_follows_its_mount(agent_and_client, ro
         timeout_s=SLOW_S,
         spec={"kind": "sphere", "diameter_m": 0.04, "position_m": [0.5, 0.5, 0.02], "fixed": True},
     )["name"]
-    poses = client.command(name, "object_poses")["value"]
+    poses = client.command(name, "object_poses", timeout_s=SLOW_S)["value"]
     assert poses[obj][0] == pytest.approx([0.5, 0.5, 0.02], abs=1e-3)
-    assert client.command(name, "contact_force", name=obj)["force_n"] == pytest.approx(0.0, abs=1e-6)
+    assert client.command(name, "contact_force", name=obj, timeout_s=SLOW_S)["force_n"] == pytest.approx(
+        0.0, abs=1e-6
+    )
     with pytest.raises(CommandError):
         client.command(name, "add_object", timeout_s=SLOW_S, spec={"kind": "dragon"})
-    before = client.command(name, "body_points")["value"]
+    before = client.command(name, "body_points", timeout_s=SLOW_S)["value"]
     # a pose on the mount's key moves the simulated gripper with it
     session = open_session(FleetNetwork(connect=(router_endpoint,)))
+    pose = {"frame": "enu", "position_m": [0.0, 0.0, 1.2], "quat_wxyz": [1.0, 0.0, 0.0, 0.0], "stamp_s": 0.0}
+    mean_z = [sum(p[2] for p in before) / len(before)] * 2
     try:
-        pose = {
-            "frame": "enu",
-            "position_m": [0.0, 0.0, 1.2],
-            "quat_wxyz": [1.0, 0.0, 0.0, 0.0],
-            "stamp_s": 0.0,
-        }
-        for _ in range(5):
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and mean_z[1] - mean_z[0] < 0.5:
             session.put(client.keys.pose("rigid_arm"), json.dumps(pose).encode())
-            time.sleep(0.05)
+            time.sleep(0.1)
+            after = client.command(name, "body_points", timeout_s=SLOW_S)["value"]
+            mean_z[1] = sum(p[2] for p in after) / len(after)
     finally:
         session.close()
-    after = client.command(name, "body_points")["value"]
-    mean_z = [sum(p[2] for p in pts) / len(pts) for pts in (before, after)]
     assert mean_z[1] - mean_z[0] > 0.5  # the mount rose from the sim's default height to 1.2 m
     client.command(name, "remove_object", name=obj, timeout_s=SLOW_S)
-    assert obj not in client.command(name, "object_poses")["value"]
+    assert obj not in client.command(name, "object_poses", timeout_s=SLOW_S)["value"]
     assert client.state(name).lifecycle is Lifecycle.CONFIGURED
