@@ -1,0 +1,93 @@
+"""Motor models (GM6020, M2006) with their firmware loops, the spools, and the sensors' quantisation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from spirob_fleet.cable import CableCommand, CableMode
+from spirob_fleet.motors import ENCODER_TICKS, GM6020, M2006
+from spirob_fleet.sim.motor import MODE_CURRENT, MODE_POSITION, MODE_SPEED, MotorBank
+from spirob_fleet.sim.sensors import MotorSensors
+
+DT = 0.001
+
+
+def _free_spin(bank: MotorBank, seconds: float) -> None:
+    """Turn free spools (no cable load) for a while."""
+    for _ in range(int(seconds / DT)):
+        bank.update_current(DT)
+        bank.speed_rad_s += DT * bank.torque_nm() / bank.inertia_kg_m2
+        bank.angle_rad += DT * bank.speed_rad_s
+
+
+def test_speed_loop_tracks_on_a_free_spool():
+    bank = MotorBank([GM6020, M2006], [0.015, 0.01])
+    bank.set_command(0, MODE_SPEED, 5.0)
+    bank.set_command(1, MODE_SPEED, -8.0)
+    _free_spin(bank, 0.3)
+    assert bank.speed_rad_s == pytest.approx([5.0, -8.0], rel=0.02)
+
+
+def test_position_loop_reaches_its_target():
+    bank = MotorBank([GM6020], [0.015])
+    bank.set_command(0, MODE_POSITION, 2.0)
+    _free_spin(bank, 1.0)
+    assert bank.angle_rad[0] == pytest.approx(2.0, abs=0.01)
+
+
+def test_current_is_limited_by_driver_cable_and_back_emf():
+    bank = MotorBank([GM6020, M2006], [0.015, 0.01], max_pull_n=[50.0, 1e6])
+    bank.set_command(0, MODE_CURRENT, -5.0)  # pull harder than 50 N allows
+    bank.set_command(1, MODE_CURRENT, 20.0)  # beyond the C610's 10 A
+    bank.update_current(DT)
+    assert bank.current_a[0] == pytest.approx(-50.0 * 0.015 / GM6020.torque_constant_nm_a)
+    assert bank.current_a[1] == pytest.approx(M2006.max_current_a)
+    bank.speed_rad_s[1] = M2006.max_speed_rpm * 2 * math.pi / 60  # at no-load speed: no torque left
+    bank.update_current(DT)
+    assert bank.current_a[1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_feedback_is_quantised_counted_and_seeded():
+    angle = np.array([10.3 * 2 * math.pi, -0.7])  # output shaft, payout positive
+    speed = np.array([3.0, -2.0])
+    current = np.array([-1.2, 4.0])
+
+    def frame(seed: int):
+        sensors = MotorSensors([GM6020, M2006], [0.015, 0.01], [1, -1], np.random.default_rng(seed))
+        return sensors, sensors.encode(angle, speed, current, 0.0)
+
+    sensors, fb = frame(7)
+    assert ((fb.angle_ticks >= 0) & (fb.angle_ticks < ENCODER_TICKS)).all()
+    assert fb.current_units.dtype.kind == "i" and np.abs(fb.current_units).max() <= 16384
+    length, speed_m_s, tension, current_a = sensors.decode(fb)
+    tick_m = np.array([2 * math.pi / ENCODER_TICKS * 0.015, 2 * math.pi / ENCODER_TICKS / 36 * 0.01])
+    assert np.abs(length - angle * [0.015, 0.01]).max() <= 2.5 * tick_m.max()
+    assert abs(length[0]) > 0.9  # 10 turns of a 15 mm spool: the turns were counted
+    assert speed_m_s == pytest.approx(speed * [0.015, 0.01], abs=0.002)
+    # motor's own sense: direction 1 pulls with positive current (as the CAN backend decodes it)
+    assert current_a[0] == pytest.approx(1.2, abs=0.01) and current_a[1] == pytest.approx(4.0, abs=0.05)
+    assert tension[0] == pytest.approx(1.2 * GM6020.torque_constant_nm_a / 0.015, rel=0.02)
+    assert np.isnan(fb.temp_c[1]) and not np.isnan(fb.temp_c[0])
+    _, again = frame(7)
+    _, other = frame(8)
+    assert np.array_equal(fb.current_units, again.current_units)
+    assert not np.array_equal(fb.current_units, other.current_units)
+
+
+def test_paying_out_faster_than_the_arm_follows_leaves_the_cable_slack(planar):
+    planar.poll(0.0)
+    planar.activate()
+    planar.command([CableCommand(cable="right", mode=CableMode.SPEED, setpoint=0.05),
+                    CableCommand(cable="left", mode=CableMode.POSITION, setpoint=0.0)])
+    for k in range(1, 51):
+        state = planar.poll(0.01 * k)
+    reported = state.cables[1].length_m
+    geometric = float(planar.drive.cable_length_m()[1])
+    assert reported == pytest.approx(0.05 * 0.5, rel=0.1)  # the spool paid out at the set speed
+    assert abs(geometric) < 0.002  # ... but the straight arm did not move: the cable is slack
+    assert planar.drive.slack[1] and planar.drive.tension_n[1] == 0.0
+    # the reading is torque / radius: only the current that turns the spool against its friction
+    assert abs(state.cables[1].tension_n) < 1.5 * GM6020.friction_nm / 0.015
