@@ -437,24 +437,34 @@ class DroneLink(Actions):
             fn(*args)
 
     def _watch_link(self, now: float) -> None:
+        """Declare the link lost once the heartbeat is older than the timeout: the action is sent and the
+        callbacks run first, then waiting calls see `link_lost` and raise LinkLostError."""
         timeout = self.options.link_loss.timeout_s
         with self._lock:
             if self._last_hb_s is None or self._state.link_lost or now - self._last_hb_s <= timeout:
                 return
-            self._state = replace(self._state, link_lost=True)
             age = now - self._last_hb_s
-            self._changed.notify_all()
+            lost_state = replace(self.state(), link_lost=True)
         event = LinkLost(
             heartbeat_age_s=age,
             timeout_s=timeout,
             action=self.options.link_loss.action,
             stamp_s=now,
-            last_state=self.state(),
+            last_state=lost_state,
         )
         self.log(f"link lost: no heartbeat for {age:.2f} s; action {event.action.value}")
         self._apply_link_loss_action()
         for cb in list(self._lost_cbs):
-            cb(event)
+            try:
+                cb(event)
+            except Exception as exc:  # a failing callback must not stop the heartbeat thread
+                self.log(f"on_link_lost callback failed: {exc!r}")
+        with self._changed:
+            if self._last_hb_s is not None and self.clock() - self._last_hb_s > timeout:
+                self._state = replace(self._state, link_lost=True)
+                self._changed.notify_all()
+                return
+        self._regained(self.state())  # the heartbeat came back while the callbacks ran
 
     def _apply_link_loss_action(self) -> None:
         action = self.options.link_loss.action
@@ -512,7 +522,10 @@ class DroneLink(Actions):
         if wanted and state.armed and state.mode != wanted:
             self._apply_link_loss_action()  # the vehicle may never have heard it
         for cb in list(self._regained_cbs):
-            cb(state)
+            try:
+                cb(state)
+            except Exception as exc:
+                self.log(f"on_link_regained callback failed: {exc!r}")
 
     def _pass_through(self, msg: Any) -> None:
         """A message from the forwarded ground station: to the vehicle (re-signed when signing is on)."""

@@ -57,12 +57,13 @@ def test_signed_vehicle_rejects_unsigned_and_wrongly_signed_commands(vehicle_sim
 def test_signed_link_rejects_unsigned_and_wrongly_signed_vehicles(vehicle_sim, tmp_path):
     path, key = _key_file(tmp_path / "drone.key")
     other_path, _ = _key_file(tmp_path / "other.key")
-    good = vehicle_sim("--signing-key-file", str(path), udpout=True)  # the vehicle sends first, like SITL
+    # the vehicle sends first, as SITL does to 14550
+    good = vehicle_sim("--signing-key-file", str(path), "--time-scale", "3", udpout=True)
     with DroneLink(good.url, LinkOptions(connect_timeout_s=20), key) as link:
         assert link.state().autopilot == "ardupilot"
     for args in ((), ("--signing-key-file", str(other_path))):
-        sim = vehicle_sim(*args, udpout=True)
-        link = DroneLink(sim.url, LinkOptions(connect_timeout_s=6), key)
+        sim = vehicle_sim(*args, "--time-scale", "3", udpout=True)  # heartbeats at 3 Hz wall
+        link = DroneLink(sim.url, LinkOptions(connect_timeout_s=3), key)
         with pytest.raises(DroneTimeout) as err:
             link.connect()
         assert "signing is on" in str(err.value)
