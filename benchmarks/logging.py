@@ -32,6 +32,7 @@ import json  # noqa: E402
 import math  # noqa: E402
 import os  # noqa: E402
 import platform  # noqa: E402
+import resource  # noqa: E402
 import shutil  # noqa: E402
 import socket  # noqa: E402
 import subprocess  # noqa: E402
@@ -275,19 +276,24 @@ def write_fleet_hour(runs_dir: Path, rate_hz: float, hours: float) -> tuple[Path
 def bench_show(runs_dir: Path, rate_hz: float, hours: float) -> dict:
     """Write the fleet hour, then time `logs show` in-process and as the CLI."""
     run_dir, info = write_fleet_hour(runs_dir, rate_hz, hours)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     s = summarize_run(run_dir)
     text = format_summary(s)
-    in_process = time.perf_counter() - t0
+    in_process, in_process_cpu = time.perf_counter() - t0, time.process_time() - c0
     assert len(s.devices) == 5 and all(d.samples == info["samples_per_device"] for d in s.devices)
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "spirob_fleet.cli", "logs", "show", run_dir.name,
                            "--runs-dir", str(runs_dir)], capture_output=True, text=True)
     cli = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cli_cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     if proc.returncode != 0:
         raise RuntimeError(proc.stderr)
     peaks = {d.device: round(max(p.tension_n for p in d.peaks), 3) for d in s.devices}
-    return {**info, "show_in_process_s": in_process, "show_cli_s": cli, "show_lines": len(text.splitlines()),
+    return {**info, "show_in_process_s": in_process, "show_in_process_cpu_s": in_process_cpu,
+            "show_cli_s": cli, "show_cli_cpu_s": cli_cpu, "load_average_after_show": os.getloadavg(),
+            "show_lines": len(text.splitlines()),
             "peak_tension_n": peaks, "steps": len(s.steps)}
 
 
@@ -325,7 +331,7 @@ def main() -> int:
                 "other work shares the 2 cores)",
         "met": {"agent_overhead": agent["overhead_ratio"] < 0.10,
                 "bare_loop_overhead": over["overhead_ratio"] < 0.10,
-                "logs_show": show["show_cli_s"] < 10.0},
+                "logs_show": show["show_cli_s"] < 10.0, "logs_show_cpu": show["show_cli_cpu_s"] < 10.0},
     }
     RESULT.parent.mkdir(parents=True, exist_ok=True)
     RESULT.write_text(json.dumps(result, indent=2) + "\n")
@@ -343,8 +349,10 @@ def main() -> int:
           f"{o['unpaced_cpu_us_per_sample_with']:.2f} µs)")
     print(f"recorder's unpaced cost over the agent's CPU per sample: {unpaced_ratio(agent, over):.1%}")
     print(f"fleet hour: {show['samples_per_device']} samples/device, {show['run_bytes'] / 1e6:.0f} MB, "
-          f"written in {show['generate_s']:.0f} s; logs show: {show['show_in_process_s']:.2f} s in-process, "
-          f"{show['show_cli_s']:.2f} s as CLI")
+          f"written in {show['generate_s']:.0f} s; logs show: {show['show_in_process_s']:.2f} s in-process "
+          f"({show['show_in_process_cpu_s']:.2f} s CPU), {show['show_cli_s']:.2f} s as CLI "
+          f"({show['show_cli_cpu_s']:.2f} s CPU; load average {os.getloadavg()[0]:.1f} on "
+          f"{os.cpu_count()} cores)")
     print(f"goals: agent overhead < 10 %: {'met' if result['met']['agent_overhead'] else 'NOT met'}; "
           f"bare loop < 10 %: {'met' if result['met']['bare_loop_overhead'] else 'NOT met'}; "
           f"logs show < 10 s: {'met' if result['met']['logs_show'] else 'NOT met'}")

@@ -42,7 +42,7 @@ class Event:
 
 
 def _ns_to_s(col: pa.Array) -> np.ndarray:
-    return col.cast(pa.int64()).to_numpy(zero_copy_only=False) / 1e9
+    return col.view(pa.int64()).to_numpy(zero_copy_only=False) / 1e9
 
 
 def _first(value: list | None) -> Any:
@@ -136,27 +136,26 @@ class RrdFile:
 
     def series(self, entity: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(device_time_s, wall_time_s, values rows×instances) of a Scalars entity, sorted by wall time."""
-        dev, wall, vals, width = [], [], [], None
-        for _, rb in self.batches(entity, is_static=False):
-            if SCALARS not in rb.schema.names:
-                continue
-            col = rb.column(SCALARS)
-            flat = col.flatten().to_numpy(zero_copy_only=False)
-            n = len(rb)
-            if n == 0:
-                continue
-            width = len(flat) // n
-            vals.append(flat.reshape(n, width))
-            names = rb.schema.names
-            wall.append(_ns_to_s(rb.column(paths.WALL_TIMELINE)) if paths.WALL_TIMELINE in names
-                        else np.full(n, np.nan))
-            dev.append(_ns_to_s(rb.column(paths.DEVICE_TIMELINE)) if paths.DEVICE_TIMELINE in names
-                       else np.full(n, np.nan))
-        if not vals:
+        batches = [rb for _, rb in self.batches(entity, is_static=False, components=SCALARS)
+                   if len(rb) and SCALARS in rb.schema.names]
+        if not batches:
             return np.empty(0), np.empty(0), np.empty((0, 0))
-        d, w, v = np.concatenate(dev), np.concatenate(wall), np.concatenate(vals)
+        values = pa.chunked_array([rb.column(SCALARS) for rb in batches]).combine_chunks()
+        n = len(values)
+        flat = values.flatten().to_numpy(zero_copy_only=False)
+        vals = flat.reshape(n, len(flat) // n)
+
+        def times(name: str) -> np.ndarray:
+            if not all(name in rb.schema.names for rb in batches):
+                return np.full(n, np.nan)
+            # view, not cast: a cast is a compute call per chunk (~60 µs), a view is free
+            return pa.chunked_array([rb.column(name).view(pa.int64()) for rb in batches]).to_numpy() / 1e9
+
+        d, w = times(paths.DEVICE_TIMELINE), times(paths.WALL_TIMELINE)
+        if np.all(np.diff(w) >= 0):
+            return d, w, vals
         order = np.argsort(w, kind="stable")
-        return d[order], w[order], v[order]
+        return d[order], w[order], vals[order]
 
     def events(self, content: str | list[str]) -> list[Event]:
         """TextLog events (with kind/data_json or step fields) of the matching entities, by wall time."""

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -163,8 +165,26 @@ def _drone_summary(f: RrdFile, drone: str) -> DroneSummary:
                         modes=f.events(paths.drone_events(drone)))
 
 
+def _summarize_file(path: Path) -> tuple[dict[str, Any], list[DeviceSummary], list[StepSummary],
+                                          list[DroneSummary]]:
+    f = RrdFile(path)
+    ents = f.entity_paths()
+    info = {"file": path.name, "bytes": path.stat().st_size, "complete": f.complete,
+            "repaired": f.repaired, "recording_id": f.recording_id}
+    cable_devs = {paths.parse_telemetry(e)[0] for e in ents if paths.parse_telemetry(e)}
+    mounts = {paths.device_of(e) for e in ents if paths.device_of(e) and e.endswith("/pose")} - cable_devs
+    devices = [_device_summary(f, dev, mount=dev in mounts) for dev in sorted(cable_devs | mounts)]
+    steps = _steps(f) if any(e.startswith(paths.MISSION_STEPS) for e in ents) else []
+    drone_names = sorted({e.split("/")[2] for e in ents if e.startswith("/drone/")})
+    drones = [_drone_summary(f, d) for d in drone_names]
+    return info, devices, steps, drones
+
+
 def summarize_run(run_dir: Path) -> RunSummary:
-    """Read every .rrd of a run and summarise it (tolerates crashed files; CorruptRun if unreadable)."""
+    """Read every .rrd of a run and summarise it (tolerates crashed files; CorruptRun if unreadable).
+
+    Files are read on a few threads: rerun's reader releases the GIL while it loads chunks.
+    """
     run_dir = Path(run_dir)
     try:
         manifest: RunManifest | None = read_manifest(run_dir)
@@ -173,23 +193,12 @@ def summarize_run(run_dir: Path) -> RunSummary:
     files = run_files(run_dir)
     if not files:
         raise CorruptRun(f"{run_dir}: no .rrd files", hint="did any process of the run start recording?")
-    devices: list[DeviceSummary] = []
-    steps: list[StepSummary] = []
-    drones: list[DroneSummary] = []
-    file_info: dict[str, dict[str, Any]] = {}
-    for process, path in files.items():
-        f = RrdFile(path)
-        ents = f.entity_paths()
-        file_info[process] = {"file": path.name, "bytes": path.stat().st_size, "complete": f.complete,
-                              "repaired": f.repaired, "recording_id": f.recording_id}
-        cable_devs = {paths.parse_telemetry(e)[0] for e in ents if paths.parse_telemetry(e)}
-        mounts = {paths.device_of(e) for e in ents if paths.device_of(e) and e.endswith("/pose")} - cable_devs
-        for dev in sorted(cable_devs | mounts):
-            devices.append(_device_summary(f, dev, mount=dev in mounts))
-        if any(e.startswith(paths.MISSION_STEPS) for e in ents):
-            steps.extend(_steps(f))
-        for drone in sorted({e.split("/")[2] for e in ents if e.startswith("/drone/")}):
-            drones.append(_drone_summary(f, drone))
+    with ThreadPoolExecutor(max_workers=min(4, os.cpu_count() or 1)) as pool:
+        results = list(pool.map(_summarize_file, files.values()))
+    file_info = {process: r[0] for process, r in zip(files, results, strict=True)}
+    devices = [d for r in results for d in r[1]]
+    steps = sorted((st for r in results for st in r[2]), key=lambda st: st.started_wall_s)
+    drones = [d for r in results for d in r[3]]
     walls = [d.wall_span_s[0] for d in devices if d.wall_span_s] + [s.started_wall_s for s in steps]
     start = manifest.started_wall_s if manifest else (min(walls) if walls else math.nan)
     return RunSummary(run_id=manifest.run_id if manifest else run_dir.name, manifest=manifest,
