@@ -241,9 +241,31 @@ class FleetClient:
     # --- commands ----------------------------------------------------------------------------------
     def command(self, device: str, op: str, *, timeout_s: float = 2.0, **args: Any) -> dict[str, Any]:
         """Send one command and wait for its ack; returns the ack's result or raises the typed error."""
+        payload = codec.encode_json({"op": op, **args})
+        querier = self._queriers.get((device, timeout_s))
+        if querier is None:
+            if device not in self.alive:
+                self._unknown(device)
+            querier = self._querier(device, timeout_s)
+        for reply in querier.get(payload=payload):
+            sample = reply.ok
+            if sample is not None:
+                return codec.decode_json(sample.payload.to_bytes())["result"]
+            codec.raise_error(reply.err.payload.to_bytes(), device)
+        if device not in self.alive:
+            self._unknown(device)
+        raise DeviceTimeout(f"{device} did not answer {op!r} in {timeout_s:g} s")
+
+    def _unknown(self, device: str) -> None:
+        raise UnknownDevice(
+            f"no device {device!r} in fleet {self.keys.fleet!r} (alive: {self.devices()})",
+            device=device,
+            hint="check the name with `spirob-fleet status`, or wait_for_devices first",
+        )
+
+    def _querier(self, device: str, timeout_s: float) -> Any:
         import zenoh
 
-        payload = codec.encode_json({"op": op, **args})
         with self._qlock:
             querier = self._queriers.get((device, timeout_s))
             if querier is None:
@@ -251,18 +273,7 @@ class FleetClient:
                     self.keys.cmd(device), target=zenoh.QueryTarget.ALL, timeout=timeout_s
                 )
                 self._queriers[(device, timeout_s)] = querier
-        for reply in querier.get(payload=payload):
-            sample = reply.ok
-            if sample is not None:
-                return codec.decode_json(sample.payload.to_bytes())["result"]
-            codec.raise_error(reply.err.payload.to_bytes(), device)
-        if device not in self.alive:
-            raise UnknownDevice(
-                f"no device {device!r} in fleet {self.keys.fleet!r} (alive: {self.devices()})",
-                device=device,
-                hint="check the name with `spirob-fleet status`",
-            )
-        raise DeviceTimeout(f"{device} did not answer {op!r} in {timeout_s:g} s")
+        return querier
 
     def activate(self, device: str) -> dict[str, Any]:
         """configured/inactive → active."""

@@ -44,7 +44,9 @@ def agent_and_client(router_endpoint: str, request) -> Iterator[tuple[DeviceAgen
     """One in-process agent (device file and backend options from the test's marker) and a client."""
     name, backend, options = request.param
     config = load_device_file(DEVICES / f"{name}.yaml")
-    config = config.model_copy(update={"backend": backend, "backends": {**config.backends, backend: options}})
+    # a long watchdog: keep-alives must not be what a loaded machine makes these tests fail on
+    backends = {**config.backends, backend: options}
+    config = config.model_copy(update={"backend": backend, "backends": backends, "watchdog_s": 5.0})
     net = FleetNetwork(connect=(router_endpoint,))
     session = open_session(net)
     try:

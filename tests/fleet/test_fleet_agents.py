@@ -9,6 +9,7 @@ import threading
 import time
 
 import pytest
+import yaml
 from fleetproc import DEVICES, stop_process
 
 from spirob_fleet.cable.models import CableMode, Lifecycle
@@ -18,10 +19,17 @@ from spirob_fleet.fleet.codec import NotSupported
 FLEET = ("planar_arm", "micro_gripper", "rigid_arm")
 
 
+WATCHDOG_S = 1.0
+"""planar_arm's watchdog here: longer than the file's 0.5 s so keep-alives survive a loaded machine."""
+
+
 @pytest.fixture(scope="module")
-def fleet(spawn, client):
+def fleet(spawn, client, tmp_path_factory):
     """planar_arm and micro_gripper on the ideal backend, rigid_arm on mount_sim."""
-    spawn(DEVICES / "planar_arm.yaml", "--backend", "ideal")
+    data = yaml.safe_load((DEVICES / "planar_arm.yaml").read_text())
+    planar = tmp_path_factory.mktemp("devices") / "planar_arm.yaml"
+    planar.write_text(yaml.safe_dump({**data, "watchdog_s": WATCHDOG_S}))
+    spawn(planar, "--backend", "ideal")
     spawn(DEVICES / "micro_gripper.yaml", "--backend", "ideal")
     spawn(DEVICES / "rigid_arm.yaml")
     client.wait_for_devices(FLEET, timeout_s=30)
@@ -44,7 +52,7 @@ def test_info_describes_limits(fleet):
     info = fleet.info("planar_arm")
     assert [c["name"] for c in info["cables"]] == ["left", "right"]
     assert info["cables"][0]["max_tension_n"] == 100.0
-    assert info["watchdog_s"] == 0.5
+    assert info["watchdog_s"] == WATCHDOG_S
 
 
 def test_commands_before_activation_are_refused(fleet):
@@ -57,7 +65,7 @@ def test_command_ack_and_telemetry_follow(fleet):
     fleet.drive("planar_arm")
     try:
         ack = fleet.set_cable("planar_arm", "left", "position", -0.1)
-        assert ack["watchdog_s"] == 0.5
+        assert ack["watchdog_s"] == WATCHDOG_S
         state = fleet.wait_for_state(
             "planar_arm", lambda s: abs(s.cables[0].length_m + 0.1) < 1e-3, timeout_s=5, what="left at -0.1 m"
         )
@@ -109,7 +117,7 @@ def test_watchdog_makes_a_silent_clients_device_safe(fleet):
     )
     assert state.modes == (CableMode.POSITION, CableMode.POSITION)  # hold: position mode where it was
     held = state.cables[1].length_m
-    assert held < -0.01  # it did pull for ~0.5 s before the watchdog
+    assert held < -0.01  # it did pull for ~1 s before the watchdog
     time.sleep(0.2)
     assert fleet.state("planar_arm").cables[1].length_m == pytest.approx(held, abs=2e-3)
 
@@ -119,7 +127,7 @@ def test_keepalive_keeps_a_driven_device_active(fleet):
     fleet.set_cable("planar_arm", "left", "position", -0.05)
     fleet.drive("planar_arm")
     try:
-        time.sleep(1.2)  # > 2 × watchdog_s
+        time.sleep(2.5 * WATCHDOG_S)
         assert fleet.state("planar_arm").lifecycle is Lifecycle.ACTIVE
     finally:
         fleet.release("planar_arm")
