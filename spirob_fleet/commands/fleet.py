@@ -122,7 +122,7 @@ def _device_files(directory: str) -> list[Path]:
 
 
 def _cmd_up(args: argparse.Namespace) -> int:
-    from spirob_fleet.device_config import DeviceKind, load_device_file
+    from spirob_fleet.device_config import load_device_file
     from spirob_fleet.fleet.network import FleetNetwork, ZenohMode, open_session
 
     files = [Path(f) for f in args.only] if args.only else _device_files(args.devices)
@@ -137,35 +137,10 @@ def _cmd_up(args: argparse.Namespace) -> int:
         print(f"router listening on {', '.join(router_net.listen)}", flush=True)
         local = [e.replace("0.0.0.0", "127.0.0.1") for e in router_net.listen]
         for path, config in configs:
-            if config.kind is DeviceKind.DRONE:  # the drone area's own process: vehicle sim + pose bridge
-                cmd = [
-                    sys.executable,
-                    "-m",
-                    "spirob_fleet.cli",
-                    "drone",
-                    "sim",
-                    "--device",
-                    str(path),
-                    "--fleet",
-                    args.fleet,
-                    *(x for e in local for x in ("--zenoh-connect", e)),
-                ]
-            else:
-                cmd = [
-                    sys.executable,
-                    "-m",
-                    "spirob_fleet.cli",
-                    "agent",
-                    str(path),
-                    "--fleet",
-                    args.fleet,
-                    *(x for e in local for x in ("--connect", e)),
-                ]
-                if args.backend and config.kind is DeviceKind.CABLE_GROUP:
-                    cmd += ["--backend", args.backend]
-            children.append((config.name, subprocess.Popen(cmd)))
+            for label, cmd in _processes_for(path, config, args, local):
+                children.append((label, subprocess.Popen(cmd)))
         print(
-            f"started {len(children)} agents: {', '.join(n for n, _ in children)} (Ctrl-C stops all)",
+            f"started {len(children)} processes: {', '.join(n for n, _ in children)} (Ctrl-C stops all)",
             flush=True,
         )
         while not stop.wait(0.2):
@@ -180,6 +155,27 @@ def _cmd_up(args: argparse.Namespace) -> int:
     finally:
         _stop_children(children)
         router.close()
+
+
+def _processes_for(path: Path, config: Any, args: argparse.Namespace, endpoints: list[str]) -> list:
+    """(label, argv) of the processes that serve one device file in `up`."""
+    from spirob_fleet.device_config import DeviceKind
+
+    cli = [sys.executable, "-m", "spirob_fleet.cli"]
+    if config.kind is DeviceKind.DRONE:
+        # the drone area's own processes: the built-in vehicle (backend sim) and the MAVLink → Zenoh bridge
+        zenoh_args = ["--fleet", args.fleet, *(x for e in endpoints for x in ("--zenoh-connect", e))]
+        out = []
+        if config.backend == "sim":
+            out.append(
+                (f"{config.name} (vehicle sim)", [*cli, "drone", "sim", "--device", str(path), *zenoh_args])
+            )
+        out.append((f"{config.name} (bridge)", [*cli, "drone", "bridge", "--device", str(path), *zenoh_args]))
+        return out
+    cmd = [*cli, "agent", str(path), "--fleet", args.fleet, *(x for e in endpoints for x in ("--connect", e))]
+    if args.backend and config.kind is DeviceKind.CABLE_GROUP:
+        cmd += ["--backend", args.backend]
+    return [(config.name, cmd)]
 
 
 def _stop_children(children: list[tuple[str, subprocess.Popen]], timeout_s: float = 5.0) -> None:
@@ -197,8 +193,11 @@ def _stop_children(children: list[tuple[str, subprocess.Popen]], timeout_s: floa
 
 
 # --- status ----------------------------------------------------------------------------------------
-def status_rows(client: Any) -> list[dict[str, Any]]:
-    """One row per alive device: lifecycle, modes, tensions, faults, telemetry age and rate."""
+def status_rows(client: Any, since: dict[str, tuple[int, float]] | None = None) -> list[dict[str, Any]]:
+    """One row per alive device: lifecycle, modes, tensions, faults, telemetry age and rate.
+
+    The rate is counted since `since` (device → (received, perf_counter_s)), which is updated.
+    """
     from spirob_fleet.cable.models import GroupState
 
     rows = []
@@ -219,8 +218,12 @@ def status_rows(client: Any) -> list[dict[str, Any]]:
                 row["modes"] = "moving" if st.moving else "still"
                 row["lengths_m"] = "pos " + " ".join(f"{x:+.3f}" for x in st.position_m)
             row["age_ms"] = round((now - stats.last_rx_s) * 1000, 1) if stats else None
-            span = stats.last_rx_s - stats.first_rx_s if stats else 0.0
-            row["rate_hz"] = round((stats.received - 1) / span, 1) if stats and span > 0 else None
+            row["rate_hz"] = None
+            if stats is not None and since is not None:
+                count0, t0 = since.get(name, (stats.received, now))
+                if now > t0 and name in since:
+                    row["rate_hz"] = round((stats.received - count0) / (now - t0), 1)
+                since[name] = (stats.received, now)
         rows.append(row)
     return rows
 
@@ -242,9 +245,12 @@ def _cmd_status(args: argparse.Namespace) -> int:
 
     stop = _stop_on_signals()
     with FleetClient.connect(network_from_args(args)) as client:
-        stop.wait(args.settle_s)
+        since: dict[str, tuple[int, float]] = {}
+        stop.wait(min(0.2, args.settle_s))
+        status_rows(client, since)
+        stop.wait(max(0.0, args.settle_s - 0.2))
         while True:
-            rows = status_rows(client)
+            rows = status_rows(client, since)
             if args.json:
                 print(json.dumps(rows), flush=True)
             else:
