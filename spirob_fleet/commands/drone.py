@@ -210,7 +210,9 @@ def _cmd_status(args: argparse.Namespace) -> int:
     import time
 
     with _link(args) as link:
-        link.wait_for(lambda s: math.isfinite(s.position_ned_m[0]), 2.0)
+        link.wait_for(  # the first position and landed state (an autopilot may never send the latter)
+            lambda s: math.isfinite(s.position_ned_m[0]) and s.landed_state != "undefined", 3.0
+        )
         end = time.monotonic() + args.watch
         while True:
             print(json.dumps(link.state().as_dict(), default=str), flush=True)

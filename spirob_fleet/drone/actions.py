@@ -145,6 +145,25 @@ class Actions:
             )
         return s
 
+    def set_position_target_ned(
+        self, north_m: float, east_m: float, down_m: float, yaw_deg: float | None = None
+    ) -> tuple[float, float, float]:
+        """Send (and keep streaming) a NED position target without waiting: for behaviour-style callers
+        that check `state().distance_to_m(point)` themselves. Needs guided and armed."""
+        call = f"set_position_target_ned({north_m}, {east_m}, {down_m})"
+        args = (north_m, east_m, down_m, yaw_deg)
+        _finite(call, north_m=north_m, east_m=east_m, down_m=down_m)
+        if yaw_deg is not None:
+            _finite(call, yaw_deg=yaw_deg)
+        self._need_guided(call, args)
+        point = (float(north_m), float(east_m), float(down_m))
+        if yaw_deg is None:
+            self.set_setpoint(POSITION_ONLY, (*point, 0.0))
+        else:
+            self.set_setpoint(POSITION_YAW, (*point, math.radians(yaw_deg)))
+        self._hold_point = point
+        return point
+
     def goto_ned(
         self,
         north_m: float,
@@ -157,18 +176,10 @@ class Actions:
         """Fly to a local NED point (down negative is up); done when telemetry is within tolerance_m."""
         args = (north_m, east_m, down_m, tolerance_m, timeout_s)
         call = f"goto_ned({north_m}, {east_m}, {down_m})"
-        _finite(
-            call, north_m=north_m, east_m=east_m, down_m=down_m, tolerance_m=tolerance_m, timeout_s=timeout_s
-        )
+        _finite(call, tolerance_m=tolerance_m, timeout_s=timeout_s)
         if tolerance_m <= 0 or timeout_s <= 0:
             raise InvalidArgument("tolerance_m and timeout_s must be > 0", call=call, args=args)
-        self._need_guided(call, args)
-        point = (float(north_m), float(east_m), float(down_m))
-        if yaw_deg is None:
-            self.set_setpoint(POSITION_ONLY, (*point, 0.0))
-        else:
-            self.set_setpoint(POSITION_YAW, (*point, math.radians(yaw_deg)))
-        self._hold_point = point
+        point = self.set_position_target_ned(north_m, east_m, down_m, yaw_deg)
         return self._confirm(
             lambda s: s.distance_to_m(point) <= tolerance_m,
             timeout_s,
@@ -232,7 +243,7 @@ class Actions:
             point = getattr(self, "_hold_point", None) or s.position_ned_m
             self.set_setpoint(POSITION_YAW, (*point, math.radians(goal)))
         else:
-            direction = 1 if not relative or yaw_deg >= 0 else -1
+            direction = 0 if not relative else (1 if yaw_deg >= 0 else -1)  # 0: shortest way (absolute)
             self.command_long(
                 MAV_CMD["yaw"],
                 (abs(yaw_deg) if relative else goal, rate_deg_s, direction, 1 if relative else 0),

@@ -21,7 +21,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
 
 from spirob_fleet.drone.actions import Actions
-from spirob_fleet.drone.config import DroneSettings, LinkLossAction, LinkOptions
+from spirob_fleet.drone.config import DroneSettings, LinkOptions
 from spirob_fleet.drone.errors import (
     CommandDenied,
     DroneTimeout,
@@ -29,8 +29,10 @@ from spirob_fleet.drone.errors import (
     LinkSetupError,
 )
 from spirob_fleet.drone.forward import Forwarder
-from spirob_fleet.drone.modes import Autopilot, autopilot_of, mode_name
-from spirob_fleet.drone.state import LANDED_STATES, LinkLost, VehicleState
+from spirob_fleet.drone.link_loss import LinkLossHandling
+from spirob_fleet.drone.modes import autopilot_of, mode_name
+from spirob_fleet.drone.state import LinkLost, VehicleState
+from spirob_fleet.drone.telemetry import apply_telemetry
 
 mavlink = mavutil.mavlink
 MAV_RESULT_IN_PROGRESS = 5
@@ -43,7 +45,7 @@ STREAMS: tuple[tuple[int, float | None], ...] = (  # (message id, rate in Hz; No
 )
 
 
-class DroneLink(Actions):
+class DroneLink(Actions, LinkLossHandling):
     """One vehicle over one MAVLink connection; use as a context manager or call connect()/close()."""
 
     def __init__(
@@ -379,22 +381,10 @@ class DroneLink(Actions):
                     threading.Thread(target=self._regained, args=(self._state,), daemon=True).start()
             elif m.get_srcSystem() != self.target_system:
                 return
-            elif kind == "LOCAL_POSITION_NED":
-                self._state = replace(
-                    s, position_ned_m=(m.x, m.y, m.z), velocity_ned_m_s=(m.vx, m.vy, m.vz), stamp_s=now
-                )
-                self._last_pos_s = now
-            elif kind == "ATTITUDE":
-                self._state = replace(s, attitude_rpy_rad=(m.roll, m.pitch, m.yaw))
-            elif kind == "GLOBAL_POSITION_INT":
-                rel = m.relative_alt / 1000.0
-                self._state = replace(s, relative_alt_m=rel, home_amsl_m=m.alt / 1000.0 - rel)
-            elif kind == "SYS_STATUS":
-                self._state = replace(
-                    s, battery_v=m.voltage_battery / 1000.0, battery_remaining_pct=m.battery_remaining
-                )
-            elif kind == "EXTENDED_SYS_STATE":
-                self._state = replace(s, landed_state=LANDED_STATES.get(m.landed_state, "undefined"))
+            elif (new := apply_telemetry(s, m, now)) is not None:
+                self._state = new
+                if kind == "LOCAL_POSITION_NED":
+                    self._last_pos_s = now
             elif kind == "COMMAND_ACK":
                 if getattr(m, "target_system", 0) not in (0, self.options.source_system):
                     return  # an ack for the forwarded ground station
@@ -435,97 +425,6 @@ class DroneLink(Actions):
     def _safe_call(self, fn: Callable[..., None], *args: Any) -> None:
         with contextlib.suppress(OSError, LinkSetupError):
             fn(*args)
-
-    def _watch_link(self, now: float) -> None:
-        """Declare the link lost once the heartbeat is older than the timeout: the action is sent and the
-        callbacks run first, then waiting calls see `link_lost` and raise LinkLostError."""
-        timeout = self.options.link_loss.timeout_s
-        with self._lock:
-            if self._last_hb_s is None or self._state.link_lost or now - self._last_hb_s <= timeout:
-                return
-            age = now - self._last_hb_s
-            lost_state = replace(self.state(), link_lost=True)
-        event = LinkLost(
-            heartbeat_age_s=age,
-            timeout_s=timeout,
-            action=self.options.link_loss.action,
-            stamp_s=now,
-            last_state=lost_state,
-        )
-        self.log(f"link lost: no heartbeat for {age:.2f} s; action {event.action.value}")
-        self._apply_link_loss_action()
-        for cb in list(self._lost_cbs):
-            try:
-                cb(event)
-            except Exception as exc:  # a failing callback must not stop the heartbeat thread
-                self.log(f"on_link_lost callback failed: {exc!r}")
-        with self._changed:
-            if self._last_hb_s is not None and self.clock() - self._last_hb_s > timeout:
-                self._state = replace(self._state, link_lost=True)
-                self._changed.notify_all()
-                return
-        self._regained(self.state())  # the heartbeat came back while the callbacks ran
-
-    def _apply_link_loss_action(self) -> None:
-        action = self.options.link_loss.action
-        p = (0.0,) * 7
-        if action is LinkLossAction.LAND:
-            self._safe_send(
-                "command_long_send",
-                self.target_system,
-                self.target_component,
-                mavlink.MAV_CMD_NAV_LAND,
-                0,
-                *p,
-            )
-        elif action is LinkLossAction.RTL:
-            self._safe_send(
-                "command_long_send",
-                self.target_system,
-                self.target_component,
-                mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH,
-                0,
-                *p,
-            )
-        elif action is LinkLossAction.HOLD:
-            s = self._state
-            if s.mode == "guided" and all(math.isfinite(c) for c in s.position_ned_m):
-                self.set_setpoint(0x0DF8, (*s.position_ned_m, 0.0))
-            else:
-                self.set_mode_nowait("loiter")
-
-    def set_mode_nowait(self, name: str) -> None:
-        """Send the mode change without waiting for its ack (used when the link is failing)."""
-        from spirob_fleet.drone.modes import mode_request
-
-        req = mode_request(Autopilot(self._state.autopilot), name)
-        if req is not None:
-            self._safe_send(
-                "command_long_send",
-                self.target_system,
-                self.target_component,
-                mavlink.MAV_CMD_DO_SET_MODE,
-                0,
-                req.base_mode,
-                req.custom_mode,
-                req.custom_sub_mode,
-                0,
-                0,
-                0,
-                0,
-            )
-
-    def _regained(self, state: VehicleState) -> None:
-        self.log("link regained")
-        action = self.options.link_loss.action
-        wanted = {LinkLossAction.LAND: "land", LinkLossAction.RTL: "rtl"}.get(action)
-        if wanted and state.armed and state.mode != wanted:
-            self._apply_link_loss_action()  # the vehicle may never have heard it
-        for cb in list(self._regained_cbs):
-            try:
-                cb(state)
-            except Exception as exc:
-                self.log(f"on_link_regained callback failed: {exc!r}")
 
     def _pass_through(self, msg: Any) -> None:
         """A message from the forwarded ground station: to the vehicle (re-signed when signing is on)."""
