@@ -219,18 +219,26 @@ class FleetClient:
         return self.latest[device].state
 
     def wait_for_event(
-        self, device: str | None, kind: str, timeout_s: float, since: int = 0
+        self,
+        device: str | None,
+        kind: str,
+        timeout_s: float,
+        since: int = 0,
+        where: Callable[[dict[str, Any]], bool] | None = None,
     ) -> dict[str, Any]:
-        """Wait for an event of `kind` (from `device`, or any) numbered >= since (see `event_count`)."""
+        """Wait for an event of `kind` (from `device`, or any) numbered >= since (see `event_count`),
+        and satisfying `where` if given; return it."""
         found: list[dict[str, Any]] = []
 
         def ok() -> bool:
             for number, event in self.events:
                 if (
-                    number >= since
-                    and event["kind"] == kind
-                    and (device is None or event["device"] == device)
+                    number < since
+                    or event["kind"] != kind
+                    or (device is not None and event["device"] != device)
                 ):
+                    continue
+                if where is None or where(event):
                     found.append(event)
                     return True
             return False

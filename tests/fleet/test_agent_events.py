@@ -78,8 +78,10 @@ def test_contact_limit_and_mode_events_and_recording(agent_and_client, tmp_path)
     assert contact["data"]["motor_current_a"] > 1.5
     limit = client.wait_for_event(name, "limit", timeout_s=5, since=since)
     assert limit["data"]["limit"] == "max_tension_n"
-    mode = client.wait_for_event(name, "mode", timeout_s=2, since=since)
-    assert mode["data"]["modes"][0] == "speed"
+    mode = client.wait_for_event(
+        name, "mode", timeout_s=2, since=since, where=lambda e: e["data"]["modes"][0] == "speed"
+    )
+    assert mode["data"]["setpoints"][0] == pytest.approx(-0.05)
     client.release(name)
     client.command(name, "record_stop")
     lines = [json.loads(x) for x in (tmp_path / "run1.jsonl").read_text().splitlines()]
