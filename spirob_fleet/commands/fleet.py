@@ -266,6 +266,10 @@ def _cmd_cmd(args: argparse.Namespace) -> int:
     from spirob_fleet.fleet.client import FleetClient
 
     with FleetClient.connect(network_from_args(args)) as client:
+        if args.action == "estop":  # fleet-wide: any device name (e.g. `all`) will do
+            client.estop(args.reason)
+            print("emergency stop sent to fleet " + client.keys.fleet)
+            return 0
         try:
             client.wait_until(lambda: args.device in client.alive, args.timeout_s, f"device {args.device}")
         except TimeoutError:
@@ -277,10 +281,6 @@ def _cmd_cmd(args: argparse.Namespace) -> int:
                 hint="start it (spirob-fleet up) or check --fleet",
             ) from None
         action = args.action
-        if action == "estop":
-            client.estop(args.reason)
-            print("emergency stop sent")
-            return 0
         if action == "cable":
             result = client.set_cable(args.device, args.cable, args.cable_mode, args.setpoint)
         elif action == "move":
@@ -358,7 +358,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     a = acts.add_parser("threshold", help="contact event above this motor current (A)")
     a.add_argument("current_a", type=float)
     a.add_argument("--cable")
-    a = acts.add_parser("estop", help="emergency stop of the whole fleet")
+    a = acts.add_parser("estop", help="emergency stop of the whole fleet (`spirob-fleet cmd all estop`)")
     a.add_argument("reason", nargs="?", default="manual emergency stop")
     p.set_defaults(func=_cmd_cmd)
 

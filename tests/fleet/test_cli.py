@@ -42,6 +42,13 @@ def test_up_status_cmd_and_clean_stop():
         assert "outside [-0.25, 0.05] m" in bad.stderr and "hint:" in bad.stderr
         ghost = _run("cmd", "ghost", "--connect", endpoint, "--timeout-s", "1", "info")
         assert ghost.returncode == 2 and "no device 'ghost'" in ghost.stderr
+        assert _run("cmd", "all", "--connect", endpoint, "estop", "cli test").returncode == 0
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            rows = json.loads(_run("status", "--once", "--json", "--connect", endpoint).stdout or "[]")
+            if rows and all(r["fault"] == "emergency stop: cli test" for r in rows):
+                break
+        assert {r["lifecycle"] for r in rows} == {"fault"}
         up.send_signal(signal.SIGTERM)
         out, _ = up.communicate(timeout=20)
         assert up.returncode == 0
