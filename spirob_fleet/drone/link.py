@@ -163,8 +163,8 @@ class DroneLink(Actions, LinkLossHandling):
             texts = self._texts[-1] if self._texts else ""
             return replace(self._state, heartbeat_age_s=hb, position_age_s=pos, last_statustext=texts)
 
-    def recent_statustext(self, since_s: float) -> list[str]:
-        """STATUSTEXT lines kept by the link (the newest last); `since_s` is unused for now."""
+    def recent_statustext(self) -> list[str]:
+        """The last STATUSTEXT lines from the vehicle (up to 20, newest last)."""
         with self._lock:
             return list(self._texts)
 

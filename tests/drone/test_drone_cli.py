@@ -30,3 +30,55 @@ def test_bad_cli_input_is_a_clear_error(capsys, tmp_path):
     assert "--device" in capsys.readouterr().err
     assert main(["drone", "status", "--device", str(tmp_path / "nope.yaml")]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_bridge_command_publishes_the_pose(vehicle_sim, tcp_port):
+    import queue
+    import subprocess
+    import sys
+
+    import zenoh
+
+    from spirob_fleet.drone.zenoh_conf import peer_config
+    from spirob_fleet.fleet.keys import FleetKeys
+
+    sim = vehicle_sim("--prearm-delay", "0.2")
+    endpoint = f"tcp/127.0.0.1:{tcp_port}"
+    cmd = [
+        sys.executable,
+        "-m",
+        "spirob_fleet.cli",
+        "drone",
+        "bridge",
+        "--url",
+        sim.url,
+        "--timeout",
+        "20",
+        "--zenoh-listen",
+        endpoint,
+        "--fleet",
+        "cli",
+        "--name",
+        "uav",
+        "--duration",
+        "20",
+    ]
+    bridge = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    got: queue.Queue = queue.Queue()
+    session = zenoh.open(peer_config(connect=[endpoint]))
+    try:
+        sub = session.declare_subscriber(
+            FleetKeys("cli").pose("uav"), lambda s: got.put(s.payload.to_bytes())
+        )
+        pose = json.loads(got.get(timeout=20))
+        assert pose["frame"] == "enu" and len(pose["position_m"]) == 3 and pose["armed"] is False
+        sub.undeclare()
+    finally:
+        session.close()
+        bridge.terminate()
+        try:
+            bridge.wait(timeout=10)
+        finally:
+            if bridge.poll() is None:
+                bridge.kill()
+    assert bridge.returncode == 0, bridge.stderr.read()

@@ -52,5 +52,5 @@ def test_rtl_returns_home_and_disarms(vehicle_sim):
         home = link.rtl(timeout_s=60)
         assert not home.armed
         assert math.hypot(*home.position_ned_m[:2]) < 1.5
-        texts = link.recent_statustext(0)
+        texts = link.recent_statustext()
         assert any("Disarming motors (landed)" in t for t in texts), (texts, sim.log())

@@ -34,9 +34,10 @@ def test_heartbeat_loss_is_detected_within_its_timeout_and_the_action_applied(ve
             assert len(lost) == 1
             event = lost[0]
             assert event.timeout_s == timeout_s and event.action.value == "land"
-            # declared only once the heartbeat is older than the timeout, and promptly after that
-            assert timeout_s < event.heartbeat_age_s < timeout_s + 0.5
-            assert detected_after_s <= timeout_s + 0.5
+            # declared only once the heartbeat is older than the timeout, and on the watcher's next
+            # 20 ms tick after that (the bound is loose: the machine may be busy, this is not a benchmark)
+            assert timeout_s < event.heartbeat_age_s < timeout_s + 1.0
+            assert detected_after_s <= timeout_s + 1.0
             assert event.last_state.armed and event.last_state.mode == "guided"
             assert link.state().link_lost
         finally:

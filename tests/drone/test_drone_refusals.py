@@ -65,4 +65,4 @@ def test_armed_without_takeoff_disarms_itself(vehicle_sim):
         assert link.arm().armed
         gone = link.wait_for(lambda s: not s.armed, 10.0)
         assert gone is not None, "the vehicle should auto-disarm when armed on the ground without take-off"
-        assert any("auto-disarm" in t for t in link.recent_statustext(0))
+        assert any("auto-disarm" in t for t in link.recent_statustext())
