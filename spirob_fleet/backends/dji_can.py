@@ -98,8 +98,8 @@ class _Motor:
     """One cable's motor: decoded feedback, turn count, loop and target (guarded by the group lock)."""
 
     __slots__ = ("bus_id", "counter", "current_a", "direction", "feedback_id", "frame_id", "kind",
-                 "last_rx_s", "loop", "mode", "name", "output_rad", "radius_m", "rpm", "setpoint", "slot",
-                 "spec", "speed_rad_s", "temp_c")
+                 "last_frame_stamp_s", "last_rx_s", "loop", "mode", "name", "output_rad", "radius_m", "rpm",
+                 "setpoint", "slot", "spec", "speed_rad_s", "temp_c")
 
     def __init__(self, name: str, kind: str, bus_id: int, radius_m: float, direction: int, loop: CableLoop):
         self.name, self.kind, self.spec, self.bus_id = name, kind, spec_of(kind), bus_id
@@ -108,6 +108,7 @@ class _Motor:
         self.radius_m, self.direction, self.loop = radius_m, direction, loop
         self.counter = MultiTurnCounter()
         self.last_rx_s: float | None = None
+        self.last_frame_stamp_s = 0.0
         self.output_rad = self.speed_rad_s = self.current_a = 0.0
         self.rpm = 0
         self.temp_c = math.nan
@@ -152,7 +153,7 @@ class DjiCanGroup(CableGroupBase):
         self._silent: str | None = None  # set by the thread; turned into a fault by poll
         self._send_error: str | None = None  # set by the thread, consumed by poll
         self._send_error_s = -math.inf
-        self._last_stamp_s = clock()
+        self._last_stamp_s = 0.0  # the latest frame's timestamp (the interface's clock: kernel rx time)
         self.frames_sent = 0
         self.bad_frames = 0
         self._started_s = clock()
@@ -222,21 +223,20 @@ class DjiCanGroup(CableGroupBase):
         return f"motor {m.name} ({m.kind} id {m.bus_id}, feedback 0x{m.feedback_id:03X})"
 
     def _run(self) -> None:
+        """Once per period: take every frame that came, run the loops, send the commands."""
         period = 1.0 / self._options.loop_hz
         next_tick = self._clock() + period
         last_tick = self._clock()
-        while not self._stop.is_set():
+        while not self._stop.wait(max(0.0, next_tick - self._clock())):
+            # one wake-up per period, not one per frame: a loaded machine keeps up better
+            while (msg := self._bus.recv(timeout=0.0)) is not None:
+                self._on_frame(msg)
             now = self._clock()
-            if now < next_tick:
-                msg = self._bus.recv(timeout=next_tick - now)
-                if msg is not None:
-                    self._on_frame(msg)
-                continue
             self._tick(now, min(now - last_tick, 10 * period))
             last_tick = now
             next_tick += period
             if next_tick < now:
-                next_tick = now + period  # fell behind (a loaded machine): skip, do not burst
+                next_tick = now + period  # fell behind: skip ticks, do not burst
 
     def _on_frame(self, msg: can.Message) -> None:
         motor = self._by_feedback.get(msg.arbitration_id)
@@ -249,7 +249,10 @@ class DjiCanGroup(CableGroupBase):
             return
         now = self._clock()
         with self._lock:
-            dt = 0.0 if motor.last_rx_s is None else now - motor.last_rx_s
+            # the frame's own timestamp spaces frames that queued up while this thread was not running
+            stamp = msg.timestamp if msg.timestamp > 0 else now
+            dt = 0.0 if motor.last_rx_s is None else stamp - motor.last_frame_stamp_s
+            motor.last_frame_stamp_s = stamp
             ticks = motor.counter.update(fb.angle_ticks, fb.speed_rpm, dt)
             gear = motor.spec.gear_ratio
             motor.output_rad = ticks / ENCODER_TICKS * TWO_PI / gear
@@ -258,7 +261,7 @@ class DjiCanGroup(CableGroupBase):
             motor.current_a = feedback_raw_to_current(motor.spec, fb.current_raw)
             motor.temp_c = float(fb.temperature_c) if fb.temperature_c is not None else math.nan
             motor.last_rx_s = now
-            self._last_stamp_s = now
+            self._last_stamp_s = max(self._last_stamp_s, stamp)
 
     def _tick(self, now: float, dt_s: float) -> None:
         frames: dict[int, dict[int, int]] = {}

@@ -97,7 +97,10 @@ class MotorEmulator:
         self._time_s = 0.0
         self._lock = threading.Lock()
         self._stop = threading.Event()
-        self._bus = can.Bus(interface=interface, channel=channel)
+        # frames carry the emulated time they describe, so a burst after a late tick is spaced right
+        extra = {"preserve_timestamps": True} if interface == "virtual" else {}
+        self._bus = can.Bus(interface=interface, channel=channel, **extra)
+        self._epoch_s = time.time()
         self.ignored_frames = 0
         self._thread: threading.Thread | None = None
         if start:
@@ -146,17 +149,19 @@ class MotorEmulator:
 
     # --- one step -------------------------------------------------------------------------------
     def tick(self, steps: int = 1) -> None:
-        """Take the pending commands, integrate `steps` fixed steps, send one feedback per motor."""
+        """Take the pending commands, integrate `steps` fixed steps, send each step's feedback frames."""
         while (msg := self._bus.recv(timeout=0.0)) is not None:
             self._on_command(msg)
+        frames = []
         with self._lock:
-            for _ in range(steps):
+            for _ in range(steps):  # one frame per motor per step, as the drivers' 1 kHz stream
                 self._time_s += self._dt_s
                 for s in self._motors.values():
                     self._integrate(s)
-            frames = [(s.fb_id, self._feedback(s)) for s in self._motors.values() if not s.silent]
-        for fid, data in frames:
-            self._bus.send(can.Message(arbitration_id=fid, data=data, is_extended_id=False))
+                stamp = self._epoch_s + self._time_s
+                frames += [(s.fb_id, self._feedback(s), stamp) for s in self._motors.values() if not s.silent]
+        for fid, data, stamp in frames:
+            self._bus.send(can.Message(timestamp=stamp, arbitration_id=fid, data=data, is_extended_id=False))
 
     def _on_command(self, msg: can.Message) -> None:
         if msg.is_extended_id or len(msg.data) != 8:

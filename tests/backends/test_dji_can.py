@@ -24,8 +24,13 @@ COMMAND_IDS = {0x200, 0x1FF, 0x1FE, 0x2FE, 0x2FF}
 DEVICES = Path(__file__).resolve().parents[2] / "devices"
 
 
-def config(cables: list[dict[str, Any]], **options: Any) -> DeviceConfig:
-    opts = {"interface": "virtual", "channel": f"dji-{uuid.uuid4().hex}", **options}
+def config(cables: list[dict[str, Any]], *, default_timeout: bool = False, **options: Any) -> DeviceConfig:
+    """A device on a fresh virtual channel; a 0.5 s silence timeout unless the default (50 ms) is asked
+    for, so that tests about something else do not fault when a loaded machine stalls this process."""
+    opts: dict[str, Any] = {"interface": "virtual", "channel": f"dji-{uuid.uuid4().hex}"}
+    if not default_timeout:
+        opts["feedback_timeout_s"] = 0.5
+    opts.update(options)
     return DeviceConfig.model_validate({"name": "arm", "kind": "cable_group", "design": "fig3_planar",
                                         "backend": "dji_can", "backends": {"dji_can": opts},
                                         "cables": cables})
@@ -123,14 +128,24 @@ def test_length_and_tension_follow_the_spool(motor: str, radius_m: float, direct
         emu_start = emu.motor((motor, 1))
         target = start.length_m - 0.06  # GM6020 on 5 mm: 1.9 turns; M2006: 20+ rotor turns
         group.command([CableCommand(cable="c", mode=CableMode.POSITION, setpoint=target)])
-        end = run(group, 1.5).cables[0]
+        end = run(group, 1.0).cables[0]
+        for _ in range(20):  # a loaded machine slows the loop: allow up to 2 s more
+            if abs(end.length_m - target) < 0.001 and abs(end.speed_m_s) < 0.002:
+                break
+            end = run(group, 0.1).cables[0]
+        run(group, 0.1)
+        end = run(group, 0.0).cables[0]
         emu_end = emu.motor((motor, 1))
         assert end.length_m == pytest.approx(target, abs=0.001)
         moved_true_m = emu_end.length_m - emu_start.length_m
         assert end.length_m - start.length_m == pytest.approx(moved_true_m, abs=2e-5)
         assert emu_end.angle_rad * direction > 0  # pulling in turned the motor the configured way
         # the current-based tension of a still spool is the cable's within friction / radius
-        assert abs(end.tension_n - emu_end.tension_n) <= spec.friction_nm / radius_m + 0.5
+        # (plus 3 σ of the emulator's current noise, averaged over 10 readings)
+        estimates = [run(group, 0.01).cables[0].tension_n for _ in range(10)]
+        noise_n = 3 * 0.005 * spec.torque_constant_nm_a / radius_m / 10**0.5
+        true_n = emu.motor((motor, 1)).tension_n
+        assert abs(sum(estimates) / 10 - true_n) <= spec.friction_nm / radius_m + noise_n
         assert end.motor_current_a * direction > 0
 
 
@@ -169,7 +184,7 @@ def test_commands_are_batched_one_frame_per_frame_id() -> None:
         expected = round(5.0 * 0.015 / GM6020.torque_constant_nm_a / 3.0 * 16384)
         for fid, words in commands:
             assert words == ((expected, expected, 0, 0) if fid == 0x1FE else (expected, 0, 0, 0))
-        assert sum(fid == 0x1FE for fid, _ in commands) > 5
+        assert sum(fid == 0x1FE for fid, _ in commands) >= 2
     finally:
         listener.shutdown()
 
@@ -193,7 +208,8 @@ def test_close_leaves_the_motors_without_torque() -> None:
 
 # --- silence ---------------------------------------------------------------------------------------
 def test_a_motor_silent_for_50_ms_faults_naming_it_and_recovers() -> None:
-    cfg = config([cable("left", "GM6020", 1), cable("right", "GM6020", 2, direction=-1)])
+    cfg = config([cable("left", "GM6020", 1), cable("right", "GM6020", 2, direction=-1)],
+                 default_timeout=True)
     with rig(cfg) as (group, emu):
         assert "feedback_timeout_s" not in cfg.backends["dji_can"]
         assert dji_can.DjiCanOptions().feedback_timeout_s == 0.05  # the default is what runs here

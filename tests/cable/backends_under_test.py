@@ -70,11 +70,11 @@ def _dji_config(kind: str, channel: str, timeout_s: float) -> DeviceConfig:
 
 
 @contextmanager
-def dji_rig(kind: str, timeout_s: float = 0.2, seed: int = 7) -> Iterator[Rig]:
+def dji_rig(kind: str, timeout_s: float = 0.5, seed: int = 7) -> Iterator[Rig]:
     """`dji_can` on python-can's virtual bus against our motor emulator (2 cables, elastic load).
 
-    The contract uses a 0.2 s silence timeout so a loaded 2-core machine does not fault by itself;
-    tests/backends checks the 50 ms default.
+    The contract uses a 0.5 s silence timeout: a loaded 2-core machine can stall this whole process
+    (emulator included) for a few hundred ms. tests/backends checks the 50 ms default.
     """
     channel = f"contract-{uuid.uuid4().hex}"
     loads = {(kind, 1): CableLoad(direction=1), (kind, 2): CableLoad(direction=-1)}
@@ -120,7 +120,7 @@ def pen() -> Iterator[Rig]:
         config = DeviceConfig.model_validate({
             "name": "micro_gripper", "kind": "cable_group", "design": "micro", "backend": "pen_serial",
             "read_only": True,
-            "backends": {"pen_serial": {"port": emulator.port, "m_per_mm": PEN_M_PER_MM, "timeout_s": 0.2}},
+            "backends": {"pen_serial": {"port": emulator.port, "m_per_mm": PEN_M_PER_MM, "timeout_s": 0.5}},
             "cables": [{"name": "left"}, {"name": "right"}],
         })
         group = pen_serial.create(config)

@@ -35,8 +35,14 @@ def driven(rig: Rig) -> CableGroup:
     if rig.group.info.read_only:
         pytest.skip("read-only backend: takes no commands")
     rig.group.activate()
-    rig.step(0.1)
+    assert rig.step(0.1).lifecycle is Lifecycle.ACTIVE
     return rig.group
+
+
+def still_active(state: GroupState) -> GroupState:
+    """The state, after checking the device did not fault meanwhile (the fault says why)."""
+    assert state.lifecycle is Lifecycle.ACTIVE, f"device faulted: {state.fault}"
+    return state
 
 
 def cmd(cable: int, mode: CableMode, setpoint: float = 0.0) -> CableCommand:
@@ -162,7 +168,7 @@ def test_position_mode_converges(rig: Rig) -> None:
         return all(abs(c.length_m - t) < tol and abs(c.speed_m_s) < 0.01 for c, t in zip(s.cables, targets,
                                                                                       strict=True))
 
-    state = run_until(rig, converged, timeout_s=2.0)
+    state = still_active(run_until(rig, converged, timeout_s=2.0))
     errors = [c.length_m - t for c, t in zip(state.cables, targets, strict=True)]
     assert all(abs(e) < tol for e in errors), f"position errors {errors} m, tolerance {tol} m"
 
@@ -177,7 +183,7 @@ def test_speed_mode_moves_the_cable_the_commanded_way(rig: Rig, speed_m_s: float
     rig.step(0.2)  # settle
     start = rig.step(0.0)
     speeds = [rig.step(0.02).cables[0].speed_m_s for _ in range(20)]
-    end = rig.step(0.0)
+    end = still_active(rig.step(0.0))
     elapsed = end.stamp_s - start.stamp_s
     moved = end.cables[0].length_m - start.cables[0].length_m
     assert moved / elapsed == pytest.approx(speed_m_s, rel=0.3)
@@ -190,7 +196,7 @@ def test_force_mode_raises_tension_and_pulls_in(rig: Rig) -> None:
     relaxed = rig.step(0.3).cables[0]
     force_n = 15.0
     group.command([cmd(0, CableMode.FORCE, force_n)])
-    state = rig.step(0.6)
+    state = still_active(rig.step(0.6))
     assert state.modes[0] is CableMode.FORCE and state.setpoints[0] == force_n
     assert state.cables[0].tension_n == pytest.approx(force_n, rel=0.25)
     assert state.cables[0].tension_n > relaxed.tension_n + 0.5 * force_n
@@ -213,7 +219,7 @@ def test_make_safe_hold_keeps_and_relax_releases_a_loaded_cable(rig: Rig) -> Non
         assert abs(b.length_m - a.length_m) < rig.position_tolerance_m
 
     group.make_safe(SafeAction.RELAX)
-    state = rig.step(0.6)
+    state = still_active(rig.step(0.6))
     assert set(state.modes) == {CableMode.RELAXED}
     assert abs(state.cables[0].tension_n) < 0.3 * abs(later.cables[0].tension_n) + 0.5
     if rig.elastic_load:
