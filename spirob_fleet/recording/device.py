@@ -48,6 +48,7 @@ class DeviceRecorder(ProcessRecorder):
         self.info = group_info
         self.device = paths.check_name(group_info.device, "device")
         self._cables = tuple(paths.check_name(c.name, "cable") for c in group_info.cables)
+        self._n_cables = len(self._cables)
         self._fields = tuple(f for f in _READING_FIELDS
                              if f != "motor_temp_c" or group_info.reports_temperature)
         self._field_idx = [_READING_FIELDS.index(f) for f in self._fields]
@@ -69,10 +70,11 @@ class DeviceRecorder(ProcessRecorder):
 
     def state(self, state: GroupState, wall_s: float) -> None:
         """Buffer one telemetry sample; flushes when the interval has passed; logs lifecycle/fault changes."""
-        if len(state.cables) != len(self._cables):
+        n = self._n_cables
+        if len(state.cables) != n or len(state.setpoints) != n:
             raise RecordingError(
-                f"{self.device}: state has {len(state.cables)} cables, the device has {len(self._cables)}",
-                hint="record states of the device this recorder was opened for")
+                f"{self.device}: state has {len(state.cables)} cables and {len(state.setpoints)} setpoints, "
+                f"the device has {n} cables", hint="record states of the device this recorder was opened for")
         self._states.append(state)
         self._walls.append(wall_s)
         self._last_stamp_s = state.stamp_s

@@ -126,7 +126,7 @@ def test_bad_input_is_a_typed_error(tmp_path):
     three = arm_state(0.0)
     three = type(three)(three.stamp_s, three.lifecycle, three.modes * 2, (0.0,) * 3,
                         three.cables + three.cables[:1])
-    with pytest.raises(RecordingError, match="state has 3 cables, the device has 2"):
+    with pytest.raises(RecordingError, match="state has 3 cables and 3 setpoints, the device has 2 cables"):
         d.state(three, 1.0)
     with pytest.raises(RecordingError, match="N×3"):
         d.body(np.zeros((5, 2)), 1.0)
