@@ -1,8 +1,12 @@
 """`DeviceAgent`: one backend on one Zenoh session.
 
-It publishes telemetry on `…/state` at the device's rate, serves commands on `…/cmd` (answered with
-an ack or a typed error, see `fleet/ops.py`), publishes events on `…/event`, holds a liveliness token
-on `…/alive`, runs the driving client's watchdog and obeys the fleet's emergency stop. The backend is
+It publishes telemetry on `…/state` at the device's rate (payloads in `fleet/codec.py`), serves
+commands on `…/cmd` (answered with an ack or a typed error, see `fleet/ops.py`), publishes events on
+`…/event` (see `fleet/events.py`), holds a liveliness token on `…/alive`, runs the driving client's
+watchdog and obeys the fleet's emergency stop (any put on `spirob/<fleet>/estop`, JSON
+`{"reason": str, "wall_s": float}`: safe state, inactive, reported as fault until a `reset`). A pose
+mount also publishes `…/pose` (`{"frame": "enu", "position_m", "quat_wxyz", "stamp_s"}`); a device
+with a `mount` whose backend has `set_mount_pose` follows that mount's `…/pose`. The backend is
 touched under one lock: by the telemetry loop and by the command callbacks.
 """
 
@@ -17,6 +21,7 @@ from typing import Any
 
 from spirob_fleet.cable.models import GroupState, Lifecycle
 from spirob_fleet.device_config import DeviceConfig
+from spirob_fleet.errors import ConfigError
 from spirob_fleet.fleet import codec
 from spirob_fleet.fleet.events import Event, EventDetector
 from spirob_fleet.fleet.keys import FleetKeys
@@ -28,6 +33,7 @@ log = logging.getLogger(__name__)
 RecorderFactory = Callable[[str, str, Any], Any]
 """recorder_factory(run_dir, recording_id, group_info) → object with .state(), .event(), .close()."""
 
+MAX_TELEMETRY_HZ = 1000.0
 COMMAND_YIELD_S = 0.02
 """A slow backend (a loaded simulation) pauses its loop this long at most to let a command in."""
 SLEEP_SPIN_S = 0.004
@@ -61,6 +67,11 @@ class DeviceAgent:
         self._wall = wall_clock
         self._t0 = clock()
         self._hz = telemetry_hz or config.telemetry_hz
+        if not 0.0 < self._hz <= MAX_TELEMETRY_HZ:
+            raise ConfigError(
+                f"{config.name}: telemetry rate {self._hz:g} Hz is outside (0, {MAX_TELEMETRY_HZ:g}]",
+                hint="pick a rate up to 1 kHz",
+            )
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -160,15 +171,19 @@ class DeviceAgent:
     def _loop(self) -> None:
         period = 1.0 / self._hz
         next_t = self._clock()
+        last_error: str | None = None
         while not self._stop.is_set():
             yield_until = self._clock() + COMMAND_YIELD_S
             while self._waiting > 0 and self._clock() < yield_until:
                 time.sleep(0.0002)
             try:
                 self._tick()
-            except Exception as exc:  # a backend bug must not kill telemetry silently
-                log.exception("agent %s: tick failed", self.name)
-                self.publish_event(Event("fault", f"agent loop error: {exc!r}", {}))
+                last_error = None
+            except Exception as exc:  # a backend bug must not kill the agent silently: say it once
+                if repr(exc) != last_error:
+                    last_error = repr(exc)
+                    log.exception("agent %s: tick failed", self.name)
+                    self.publish_event(Event("fault", f"agent loop error: {exc!r}", {"error": repr(exc)}))
                 self._stop.wait(0.1)
             next_t += period
             delay = next_t - self._clock()

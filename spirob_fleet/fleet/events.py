@@ -1,5 +1,13 @@
 """Events found in a device's telemetry: contact (motor current over a threshold), limits, faults,
-mode and lifecycle changes. Edge-triggered, so one contact is one event."""
+mode and lifecycle changes. Edge-triggered, so one contact is one event.
+
+On `…/event` each is JSON: `{"device", "kind", "message", "stamp_s" (device clock), "wall_s", "data"}`.
+Kinds and their data: contact {cable, motor_current_a, threshold_a, length_m, tension_n};
+contact_end {cable, motor_current_a}; limit {cable, limit: min_length_m|max_length_m|max_tension_n,
+length_m, tension_n}; fault {fault}; fault_cleared {fault}; mode {modes, setpoints}; lifecycle {from,
+to}; and from the agent: watchdog {watchdog_s, safe_action}; estop {reason}; estop_cleared {reason};
+arrived {position_m} (mounts); recorder_error {}.
+"""
 
 from __future__ import annotations
 

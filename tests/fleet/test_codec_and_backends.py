@@ -168,3 +168,11 @@ def test_network_model_builds_a_loopback_config_and_refuses_bad_endpoints():
     assert '"enabled":false' in conf.get_json("scouting/multicast").replace(" ", "")
     with pytest.raises(ValueError, match="not a zenoh endpoint"):
         FleetNetwork(connect=("127.0.0.1:7447",))
+
+
+def test_agent_refuses_a_telemetry_rate_above_1_khz():
+    from spirob_fleet.fleet.agent import DeviceAgent
+
+    config = load_device_file(DEVICES / "planar_arm.yaml").model_copy(update={"backend": "ideal"})
+    with pytest.raises(ConfigError, match="2000 Hz is outside"):
+        DeviceAgent(config, create_backend(config), session=None, telemetry_hz=2000.0)
