@@ -304,9 +304,11 @@ def main() -> int:
     ap.add_argument("--rate-hz", type=float, default=200.0, help="telemetry rate of the fleet hour")
     ap.add_argument("--hours", type=float, default=1.0)
     ap.add_argument("--keep", type=Path, default=None, help="write the fleet run here and keep it")
+    ap.add_argument("--blocks", type=int, default=16, help="alternating blocks per overhead measurement")
+    ap.add_argument("--block-s", type=float, default=2.0, help="seconds per block")
     args = ap.parse_args()
     hours = 0.1 if args.quick else args.hours
-    block_s, blocks = (1.0, 4) if args.quick else (4.0, 8)
+    block_s, blocks = (1.0, 4) if args.quick else (args.block_s, args.blocks)
     tmp = Path(tempfile.mkdtemp(prefix="spirob-bench-logging-"))
     try:
         print(f"overhead: {blocks} blocks of {block_s} s at 1 kHz, alternating without/with the recorder")
