@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import logging
+import struct
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -20,6 +22,8 @@ from spirob_fleet.errors import DeviceTimeout, UnknownDevice
 from spirob_fleet.fleet import codec
 from spirob_fleet.fleet.keys import FleetKeys
 from spirob_fleet.fleet.network import FleetNetwork, open_session
+
+log = logging.getLogger(__name__)
 
 KEEPALIVE_PERIOD_S = 0.1
 RESYNC_PERIOD_S = 1.0
@@ -135,8 +139,12 @@ class FleetClient:
 
     def _on_state(self, sample: Any) -> None:
         now = time.perf_counter()
-        device = self.keys.device_of(str(sample.key_expr))
-        seq, wall_s, state = codec.decode_state(sample.payload.to_bytes())
+        try:
+            device = self.keys.device_of(str(sample.key_expr))
+            seq, wall_s, state = codec.decode_state(sample.payload.to_bytes())
+        except (ValueError, KeyError, TypeError, struct.error) as exc:  # not ours to crash on
+            log.warning("ignored a bad state sample on %s: %r", sample.key_expr, exc)
+            return
         with self._cond:
             st = self.stats.get(device)
             if st is None:
@@ -150,7 +158,13 @@ class FleetClient:
             self._cond.notify_all()
 
     def _on_event(self, sample: Any) -> None:
-        event = codec.decode_json(sample.payload.to_bytes())
+        try:
+            event = codec.decode_json(sample.payload.to_bytes())
+            if not isinstance(event.get("kind"), str) or not isinstance(event.get("device"), str):
+                raise ValueError("an event needs 'kind' and 'device'")
+        except ValueError as exc:
+            log.warning("ignored a bad event on %s: %r", sample.key_expr, exc)
+            return
         with self._cond:
             self.events.append((self.event_count, event))
             self.event_count += 1

@@ -197,3 +197,15 @@ def test_estop_stops_every_device_until_reset(fleet):
     assert state.fault is None
     fleet.activate("planar_arm")
     fleet.deactivate("planar_arm")
+
+
+def test_garbage_on_fleet_keys_is_ignored_with_a_warning(fleet, caplog):
+    caplog.set_level("WARNING", logger="spirob_fleet.fleet.client")
+    events = fleet.event_count
+    fleet._session.put(fleet.keys.state("planar_arm"), b"\x00garbage")
+    fleet._session.put(fleet.keys.event("planar_arm"), b"[1, 2]")
+    received = fleet.stats["planar_arm"].received
+    fleet.wait_until(lambda: fleet.stats["planar_arm"].received > received + 10, 5, "more telemetry")
+    messages = " ".join(r.getMessage() for r in caplog.records)
+    assert "ignored a bad state sample" in messages and "ignored a bad event" in messages
+    assert fleet.event_count == events
