@@ -203,11 +203,11 @@ class DjiCanGroup(CableGroupBase):
                           hint="check the motor's power and CAN wiring (CANH/CANL, 120 Ω termination)")
 
     def reset_fault(self) -> None:
-        """fault → inactive once every motor answers again; the cables then hold where they are."""
+        """fault → inactive once every motor answers again; the cables then take the safe state anew."""
         was_fault = self._lifecycle is Lifecycle.FAULT
         super().reset_fault()
         if was_fault:
-            self.make_safe(SafeAction.HOLD)
+            self.make_safe()  # a hold is re-taken where the cables are now, not where they were lost
 
     def _on_close(self) -> None:
         self._stop.set()
@@ -275,6 +275,8 @@ class DjiCanGroup(CableGroupBase):
                         self._silent = f"{self._describe(m)} silent for {gap_ms:.0f} ms"
                         self._safe_locked()
                     continue  # no current for a motor we cannot see
+                if m.mode is CableMode.POSITION and not math.isfinite(m.setpoint):
+                    m.setpoint = m.length_m()  # held before it was ever heard: hold where it turns up
                 force_n = m.loop.step(m.mode, m.setpoint, m.length_m(), m.speed_m_s(), dt_s)
                 current_a = m.direction * force_n * m.radius_m / m.spec.torque_constant_nm_a
                 frames[m.frame_id][m.slot] = current_to_raw(m.spec, current_a)

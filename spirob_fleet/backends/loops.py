@@ -58,6 +58,8 @@ class CableLoop:
             force = 0.0
         elif mode is CableMode.FORCE:
             force = setpoint
+        elif not (math.isfinite(setpoint) and math.isfinite(length_m) and math.isfinite(speed_m_s)):
+            force = 0.0  # a loop that cannot see its cable must not drive it
         else:
             if mode is CableMode.POSITION:
                 speed_ref = self._gains.position_p_1_s * (setpoint - length_m)

@@ -243,8 +243,11 @@ def test_a_motor_absent_at_start_up_is_a_fault_until_it_answers() -> None:
         state = group.poll(time.monotonic())
         assert state.lifecycle is Lifecycle.FAULT
         assert "no feedback from motor right (M2006 id 2, feedback 0x202)" in state.fault
+        assert state.modes[1] is CableMode.POSITION  # held, though its length is not known yet
+        before = emu.motor(("M2006", 2)).length_m
         emu.set_silent(("M2006", 2), False)
-        run(group, 0.1)
+        run(group, 0.3)
+        assert abs(emu.motor(("M2006", 2)).length_m - before) < 0.001  # it turns up and is held there
         group.reset_fault()
         group.activate()
         assert run(group, 0.1).lifecycle is Lifecycle.ACTIVE
