@@ -133,10 +133,9 @@ class SimCableGroup(CableGroupBase):
         if self.bank is None:
             return self._read_sliders()
         b = self.bank
-        fb = self.sensors.encode(b.angle_rad, b.speed_rad_s, b.current_a, self.world.time_s)
+        fb = self.sensors.encode(b.angle, b.speed, b.current, self.world.time_s)
         length, speed, tension, current = self.sensors.decode(fb)
-        return [CableReading(float(length[i]), float(speed[i]), float(tension[i]), float(current[i]),
-                             float(fb.temp_c[i])) for i in range(b.n)]
+        return [CableReading(length[i], speed[i], tension[i], current[i], fb.temp_c[i]) for i in range(b.n)]
 
     # --- the world's extras -------------------------------------------------------------------
     def set_mount_pose(self, position_m: tuple[float, float, float],

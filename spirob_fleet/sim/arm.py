@@ -26,6 +26,8 @@ import numpy as np
 from spirob_fleet.sim.elastic import TPU95A_MODULUS_PA, joint_elastics
 
 ARM_RGBA = (0.25, 0.55, 0.85, 1.0)
+ARM_BIT, FLOOR_BIT = 1, 2
+"""Collision bits: objects have both, the floor FLOOR_BIT, arms ARM_BIT (+ FLOOR_BIT if they reach it)."""
 MOTOR_TICK_S = 0.001
 LIMIT_TIMECONST_TICKS = 3.0
 """Joint limits (units touching) and contacts are stiff: their time constant is a few physics steps.
@@ -58,6 +60,7 @@ class ArmOptions:
     with_motors: bool = True
     max_joint_rad_s: float = 500.0
     substeps: int = 1
+    floor_contact: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -154,6 +157,7 @@ def add_arm(spec: mujoco.MjSpec, design, prefix: str, parent: mujoco.MjsBody,
         mesh.uservert = _unit_vertices(u, n_cables).ravel().tolist()
         body.add_geom(name=f"{prefix}g{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name,
                       mass=u.mass_kg, friction=[options.friction, 0.005, 0.0001], condim=4,
+                      contype=ARM_BIT, conaffinity=ARM_BIT | (FLOOR_BIT if options.floor_contact else 0),
                       rgba=list(ARM_RGBA), solref=contact_solref(options.substeps),
                       solimp=contact_solimp(options.scale))
         for c in range(n_cables):
@@ -161,6 +165,8 @@ def add_arm(spec: mujoco.MjSpec, design, prefix: str, parent: mujoco.MjsBody,
                           size=[0.001 * options.scale])
         bodies[i] = body
         holder = body
+    if n > 1:  # the clamped base unit is welded to its parent, so MuJoCo's parent filter misses this pair
+        spec.add_exclude(bodyname1=body_names[n - 1], bodyname2=body_names[n - 2])
     base = units[n - 1]
     tendon_names, actuator_names = [], []
     for c in range(n_cables):

@@ -1,4 +1,4 @@
-"""Vectorised models of the DJI motors and their firmware loops, stepped at 1 kHz inside the simulation.
+"""Models of the DJI motors and their firmware loops, stepped at 1 kHz inside the simulation.
 
 Each motor turns a spool; everything here is at the spool (the gearbox output). Sign convention:
 a positive angle, speed or torque pays cable out; pulling in is negative. The firmware modes are
@@ -7,10 +7,14 @@ position (a P loop on the angle that feeds the speed loop), as the paper's termi
 
 Electrical model: the current loop of the driver is much faster than 1 kHz, so the current
 follows its command at once, clipped to ±max_current_a (pulling: also to the cable's max tension,
-as the real terminal's loop does) and to the supply's torque-speed line
-(no current left at the no-load speed: i_max·(1 ∓ ω/ω0), i.e. the stall current is taken equal to
-the driver's current limit). Friction is Coulomb (`friction_nm`, smoothed over 0.5 rad/s).
-Arrays hold one entry per motor; the step allocates nothing it can reuse.
+as the real terminal's loop does) and to the supply's torque-speed line (no current left at the
+no-load speed: i_max·(1 ∓ ω/ω0), i.e. the stall current is taken equal to the driver's limit).
+Friction is Coulomb (`friction_nm`, smoothed over 0.5 rad/s).
+
+The per-tick code is a plain-float loop over the motors: a device has 2 or 3 of them, and numpy's
+per-call cost on arrays that small is several times the arithmetic (measured: ~120 µs per tick
+vectorised against ~10 µs as floats, see benchmarks/sim_speed.py). The state is exposed as numpy
+arrays for the sensors and the tests.
 """
 
 from __future__ import annotations
@@ -42,80 +46,98 @@ class LoopGains:
 
 
 class MotorBank:
-    """N motors with spools: firmware loops, current limits and spool dynamics, as numpy arrays."""
+    """N motors with spools: firmware loops, current limits and spool state."""
 
     def __init__(self, specs: Sequence[MotorSpec], spool_radius_m: Sequence[float],
-                 gains: LoopGains | None = None, load_inertia_kg_m2: Sequence[float] | None = None,
-                 max_pull_n: Sequence[float] | None = None) -> None:
+                 gains: LoopGains | None = None, max_pull_n: Sequence[float] | None = None) -> None:
         gains = gains or LoopGains()
-        n = len(specs)
-        self.n = n
+        self.n = n = len(specs)
         self.specs = tuple(specs)
-        self.kt_nm_a = np.array([s.torque_constant_nm_a for s in specs], float)
-        self.max_current_a = np.array([s.max_current_a for s in specs], float)
-        self.inertia_kg_m2 = np.array([s.rotor_inertia_kg_m2 for s in specs], float)
-        self.friction_nm = np.array([s.friction_nm for s in specs], float)
-        self.no_load_rad_s = np.array([s.max_speed_rpm * 2 * math.pi / 60 for s in specs], float)
-        self.spool_radius_m = np.asarray(spool_radius_m, float).copy()
+        self.kt = [s.torque_constant_nm_a for s in specs]
+        self.imax = [s.max_current_a for s in specs]
+        self.inertia = [s.rotor_inertia_kg_m2 for s in specs]
+        self.friction = [s.friction_nm for s in specs]
+        self.w0 = [s.max_speed_rpm * 2 * math.pi / 60 for s in specs]
+        self.radius = [float(r) for r in spool_radius_m]
+        pulls = [math.inf] * n if max_pull_n is None else [float(p) for p in max_pull_n]
         # the firmware never pulls harder than the cable's max tension (pulling is negative current)
-        pull_a = self.max_current_a if max_pull_n is None else \
-            np.minimum(self.max_current_a, np.asarray(max_pull_n, float) * self.spool_radius_m / self.kt_nm_a)
-        self.pull_limit_a = np.asarray(pull_a, float)
-        load = np.zeros(n) if load_inertia_kg_m2 is None else np.asarray(load_inertia_kg_m2, float)
-        j_total = self.inertia_kg_m2 + load
-        # PI speed loop: proportional gain puts the closed loop at the bandwidth for the rotor inertia.
-        self.kp_a_per_rad_s = gains.speed_bandwidth_rad_s * j_total / self.kt_nm_a
-        self.ki_a_per_rad = self.kp_a_per_rad_s * gains.speed_integral_rad_s
-        self.kpos_per_s = np.full(n, gains.position_bandwidth_rad_s)
-        # state
-        self.angle_rad = np.zeros(n)
-        self.speed_rad_s = np.zeros(n)
-        self.current_a = np.zeros(n)
-        self.integral_rad = np.zeros(n)
-        # commands
-        self.mode = np.zeros(n, dtype=np.int64)
-        self.setpoint = np.zeros(n)  # A (current), rad/s (speed) or rad (position), at the spool
-        self._tmp = np.zeros(n)
+        self.pull_limit = [min(self.imax[i], pulls[i] * self.radius[i] / self.kt[i]) for i in range(n)]
+        # PI speed loop: the proportional gain puts the closed loop at the bandwidth for the rotor inertia
+        self.kp = [gains.speed_bandwidth_rad_s * self.inertia[i] / self.kt[i] for i in range(n)]
+        self.ki = [kp * gains.speed_integral_rad_s for kp in self.kp]
+        self.kpos = [gains.position_bandwidth_rad_s] * n
+        self.angle = [0.0] * n
+        self.speed = [0.0] * n
+        self.current = [0.0] * n
+        self.integral = [0.0] * n
+        self.mode = [MODE_RELAXED] * n
+        self.setpoint = [0.0] * n  # A (current), rad/s (speed) or rad (position), at the spool
 
+    # --- arrays for sensors and tests ---------------------------------------------------------
+    @property
+    def angle_rad(self) -> np.ndarray:
+        """Spool angles (rad, payout positive)."""
+        return np.array(self.angle)
+
+    @property
+    def speed_rad_s(self) -> np.ndarray:
+        """Spool speeds (rad/s, payout positive)."""
+        return np.array(self.speed)
+
+    @property
+    def current_a(self) -> np.ndarray:
+        """Motor currents (A, payout positive)."""
+        return np.array(self.current)
+
+    @property
+    def inertia_kg_m2(self) -> np.ndarray:
+        """Rotor inertia at the spool (kg·m²)."""
+        return np.array(self.inertia)
+
+    # --- commands and the tick ----------------------------------------------------------------
     def set_command(self, index: int, mode: int, setpoint: float) -> None:
         """Set one motor's firmware mode and setpoint (A, rad/s or rad at the spool)."""
         if mode != self.mode[index]:
-            self.integral_rad[index] = 0.0
+            self.integral[index] = 0.0
         self.mode[index] = mode
-        self.setpoint[index] = setpoint
+        self.setpoint[index] = float(setpoint)
 
-    def update_current(self, dt_s: float) -> np.ndarray:
-        """Run the firmware loops for one tick from the present angle/speed; returns the current (A)."""
-        mode = self.mode
-        w = self.speed_rad_s
-        w_max = self.no_load_rad_s
-        # speed reference: the setpoint, or the position loop's output
-        w_ref = np.where(mode == MODE_POSITION,
-                         np.clip(self.kpos_per_s * (self.setpoint - self.angle_rad), -w_max, w_max),
-                         self.setpoint)
-        err = w_ref - w
-        looped = mode >= MODE_SPEED
-        integ = self.integral_rad
-        integ += np.where(looped, err * dt_s, 0.0)
-        # anti-windup: the integral alone never asks for more than the current limit
-        lim = self.max_current_a / np.maximum(self.ki_a_per_rad, 1e-12)
-        np.clip(integ, -lim, lim, out=integ)
-        cmd = np.where(looped, self.kp_a_per_rad_s * err + self.ki_a_per_rad * integ,
-                       np.where(mode == MODE_CURRENT, self.setpoint, 0.0))
-        # driver limit and the torque-speed line of the supply
-        i_max = self.max_current_a
+    def tick(self, i: int, dt_s: float) -> float:
+        """Run motor i's firmware for one tick; returns its net spool torque (N·m, payout +)."""
+        mode = self.mode[i]
+        w = self.speed[i]
+        w_max = self.w0[i]
+        i_max = self.imax[i]
+        if mode >= MODE_SPEED:
+            if mode == MODE_POSITION:
+                w_ref = self.kpos[i] * (self.setpoint[i] - self.angle[i])
+                w_ref = w_max if w_ref > w_max else -w_max if w_ref < -w_max else w_ref
+            else:
+                w_ref = self.setpoint[i]
+            err = w_ref - w
+            lim = i_max / self.ki[i]  # anti-windup: the integral alone never asks for more than i_max
+            integ = self.integral[i] + err * dt_s
+            integ = lim if integ > lim else -lim if integ < -lim else integ
+            self.integral[i] = integ
+            cmd = self.kp[i] * err + self.ki[i] * integ
+        elif mode == MODE_CURRENT:
+            cmd = self.setpoint[i]
+        else:
+            cmd = 0.0
+        # driver limit, the cable's pull limit and the torque-speed line of the supply
         ratio = w / w_max
-        hi = np.clip(i_max * (1.0 - ratio), -i_max, i_max)
-        lo = np.clip(-i_max * (1.0 + ratio), -self.pull_limit_a, i_max)
-        np.clip(cmd, lo, hi, out=self.current_a)
-        return self.current_a
+        hi = i_max * (1.0 - ratio)
+        hi = i_max if hi > i_max else -i_max if hi < -i_max else hi
+        lo = -i_max * (1.0 + ratio)
+        pull = self.pull_limit[i]
+        lo = -pull if lo < -pull else i_max if lo > i_max else lo
+        cmd = hi if cmd > hi else lo if cmd < lo else cmd
+        self.current[i] = cmd
+        return self.kt[i] * cmd - self.friction[i] * math.tanh(w / FRICTION_SMOOTHING_RAD_S)
 
-    def torque_nm(self) -> np.ndarray:
-        """Net torque on the spool (payout positive): motor torque minus Coulomb friction."""
-        fric = self.friction_nm * np.tanh(self.speed_rad_s / FRICTION_SMOOTHING_RAD_S)
-        return self.kt_nm_a * self.current_a - fric
-
-    def holding_angle(self, index: int) -> float:
-        """The present spool angle of one motor (rad), for a position hold."""
-        return float(self.angle_rad[index])
-
+    def spin_free(self, dt_s: float) -> None:
+        """One tick of every spool turning on its own (no cable load): firmware, then J·dω/dt = τ."""
+        for i in range(self.n):
+            torque = self.tick(i, dt_s)
+            self.speed[i] += dt_s * torque / self.inertia[i]
+            self.angle[i] += dt_s * self.speed[i]

@@ -156,7 +156,8 @@ def add_object(spec: mujoco.MjSpec, obj: Any, name: str, solref: list[float], so
         else:
             kwargs["pos"] = pose.get("pos", [0, 0, 0])
             kwargs["quat"] = pose.get("quat", [1, 0, 0, 0])
-        body.add_geom(name=f"{name}_g{i}", condim=4, solref=solref, solimp=solimp, **kwargs)
+        body.add_geom(name=f"{name}_g{i}", condim=4, solref=solref, solimp=solimp, contype=3, conaffinity=3,
+                      **kwargs)
 
 
 def _geoms(obj: Any):

@@ -1,6 +1,8 @@
 """The scenes of the paper's robots, built as MuJoCo model specs.
 
-- table:   the 2-cable arm lying on a table, its base clamped, extending along +x (Figure 3)
+- table:   the 2-cable arm lying on a table, its base clamped, extending along +x (Figure 3); its
+           hinges turn about z, so it cannot sag onto the table: arm–table contact (and the table's
+           friction on the arm) is left out, objects stand on the table
 - hanging: a 3-cable arm hanging under a moving mount, gravity on (Figure 5, the drone)
 - gripper: N 3-cable arms evenly on a circle under a moving mount; each arm's cable 0 faces
            outwards (the outer group: pulling it curls the arms outwards), cables 1 and 2 face
@@ -18,7 +20,7 @@ from typing import Any
 import mujoco
 
 from spirob_fleet.errors import SceneError
-from spirob_fleet.sim.arm import ArmHandle, ArmOptions, add_arm, contact_solimp, contact_solref
+from spirob_fleet.sim.arm import FLOOR_BIT, ArmHandle, ArmOptions, add_arm, contact_solimp, contact_solref
 from spirob_fleet.sim.options import SimOptions
 from spirob_fleet.sim.world import MOTOR_TICK_S, SceneParts
 
@@ -53,18 +55,19 @@ def _new_spec(options: SimOptions, scale: float) -> mujoco.MjSpec:
     spec.option.noslip_iterations = 0
     if options.table:
         spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_PLANE,
-                                size=[5 * scale, 5 * scale, 0.1],
+                                size=[5 * scale, 5 * scale, 0.1], contype=FLOOR_BIT, conaffinity=FLOOR_BIT,
                                 friction=[TABLE_FRICTION, 0.005, 0.0001], rgba=[0.6, 0.6, 0.6, 1],
                                 solref=contact_solref(options.substeps or 1), solimp=contact_solimp(scale))
     return spec
 
 
-def _arm_options(options: SimOptions, scale: float, with_motors: bool, substeps: int) -> ArmOptions:
+def _arm_options(options: SimOptions, scale: float, with_motors: bool, substeps: int,
+                 floor_contact: bool = True) -> ArmOptions:
     joint_cap = options.max_joint_rad_s or JOINT_RAD_S_PER_TICK_RATE * substeps / MOTOR_TICK_S
     return ArmOptions(modulus_pa=options.elastic_modulus_pa, stiffness_scale=options.stiffness_scale,
                       damping_ratio=options.damping_ratio, friction=options.friction,
                       cable_friction_n=options.cable_friction_n, scale=scale, with_motors=with_motors,
-                      max_joint_rad_s=joint_cap, substeps=substeps)
+                      max_joint_rad_s=joint_cap, substeps=substeps, floor_contact=floor_contact)
 
 
 def scene_kind(options: SimOptions, n_cables: int, read_only: bool, grouped: bool) -> str:
@@ -98,7 +101,7 @@ def table(design: Any, options: SimOptions, scale: float = 1.0, with_motors: boo
     base_half_depth = design.units[-1].depth_m / 2 * scale
     root_pos = (0.0, 0.0, base_half_depth + 0.001 * scale)
     arm = add_arm(spec, design, "", spec.worldbody, root_pos, _about_z(math.pi),
-                  _arm_options(options, scale, with_motors, substeps))
+                  _arm_options(options, scale, with_motors, substeps, floor_contact=False))
     return SceneParts(spec, [arm], None, substeps, scale, list(options.objects))
 
 

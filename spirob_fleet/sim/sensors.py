@@ -27,13 +27,13 @@ AMBIENT_C = 25.0
 
 @dataclass(frozen=True, slots=True)
 class Feedback:
-    """One feedback frame per motor, as numpy arrays in driver units."""
+    """One feedback frame per motor (lists of ints, in driver units)."""
 
-    turns_ticks: np.ndarray  # multi-turn rotor angle in ticks (turns·8192 + angle)
-    angle_ticks: np.ndarray  # 0…8191
-    speed_rpm: np.ndarray  # rotor rpm
-    current_units: np.ndarray  # driver units, ±full scale ↔ ±max current
-    temp_c: np.ndarray  # NaN where the motor does not report it
+    turns_ticks: list[int]  # multi-turn rotor angle in ticks (turns·8192 + angle)
+    angle_ticks: list[int]  # 0…8191
+    speed_rpm: list[int]  # rotor rpm
+    current_units: list[int]  # driver units, ±full scale ↔ ±max current
+    temp_c: list[float]  # NaN where the motor does not report it
 
 
 class MotorSensors:
@@ -53,46 +53,65 @@ class MotorSensors:
         self.rng = rng
         self.current_noise_units = current_noise_units
         self.angle_noise_ticks = angle_noise_ticks
-        self.temp_c = np.full(len(specs), AMBIENT_C)
+        self.temp_c = [AMBIENT_C] * len(specs)
         self._last_s: float | None = None
+        # plain-float copies for the per-poll code
+        self._gear = self.gear.tolist()
+        self._units_per_a = self.units_per_a.tolist()
+        self._full_scale = [int(v) for v in self.full_scale]
+        self._kt = self.kt_nm_a.tolist()
+        self._reports_temp = self.reports_temp.tolist()
+        self._radius = self.spool_radius_m.tolist()
+        self._direction = [int(v) for v in self.direction]
+        self._resistance = self.resistance_ohm.tolist()
 
-    def encode(self, angle_rad: np.ndarray, speed_rad_s: np.ndarray, current_a: np.ndarray,
+    def encode(self, angle_rad: Sequence[float], speed_rad_s: Sequence[float], current_a: Sequence[float],
                now_s: float) -> Feedback:
         """Feedback frames for spool angle/speed/current (payout positive) at time `now_s`."""
-        motor_sign = -self.direction  # direction 1: pulling in (negative payout) turns the motor forwards
-        rotor_ticks = motor_sign * angle_rad * self.gear * (ENCODER_TICKS / (2 * math.pi))
-        if self.angle_noise_ticks:
-            rotor_ticks = rotor_ticks + self.rng.integers(-self.angle_noise_ticks, self.angle_noise_ticks + 1,
-                                                          size=rotor_ticks.shape)
-        turns_ticks = np.floor(rotor_ticks).astype(np.int64)
-        angle_ticks = np.mod(turns_ticks, ENCODER_TICKS)
-        speed_rpm = np.rint(motor_sign * speed_rad_s * self.gear * 60 / (2 * math.pi)).astype(np.int64)
-        noisy = motor_sign * current_a * self.units_per_a
-        noisy = noisy + self.rng.normal(0.0, self.current_noise_units, size=noisy.shape)
-        current_units = np.clip(np.rint(noisy), -self.full_scale, self.full_scale).astype(np.int64)
+        n = len(self.gear)
+        k = self.angle_noise_ticks  # uniform integer jitter in [-k, k]
+        jitter = [math.floor(u * (2 * k + 1)) - k for u in self.rng.random(n).tolist()] if k else [0] * n
+        sigma = self.current_noise_units
+        noise = [sigma * z for z in self.rng.standard_normal(n).tolist()] if sigma else [0.0] * n
+        turns, angles, rpms, units = [], [], [], []
+        ticks_per_rad = ENCODER_TICKS / (2 * math.pi)
+        for i in range(n):
+            sign = -self._direction[i]  # direction 1: pulling in (negative payout) turns the motor forwards
+            g = self._gear[i]
+            ticks = math.floor(sign * angle_rad[i] * g * ticks_per_rad + jitter[i])
+            turns.append(ticks)
+            angles.append(ticks % ENCODER_TICKS)
+            rpms.append(round(sign * speed_rad_s[i] * g * 60 / (2 * math.pi)))
+            fs = self._full_scale[i]
+            raw = round(sign * current_a[i] * self._units_per_a[i] + noise[i])
+            units.append(fs if raw > fs else -fs if raw < -fs else raw)
         self._heat(current_a, now_s)
-        temp = np.where(self.reports_temp, np.round(self.temp_c), np.nan)
-        return Feedback(turns_ticks, angle_ticks, speed_rpm, current_units, temp)
+        temp = [float(round(self.temp_c[i])) if self._reports_temp[i] else math.nan for i in range(n)]
+        return Feedback(turns, angles, rpms, units, temp)
 
-    def decode(self, fb: Feedback) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def decode(self, fb: Feedback) -> tuple[list[float], list[float], list[float], list[float]]:
         """Cable units from feedback: length_m (paid out), speed_m_s, tension_n, current_a (motor's sense).
 
         As the dji_can backend decodes them: tension = direction·kt·i/r (negative when the motor
         pushes a slack spool out), current in the motor's own sense (with direction 1, pulling is +).
         """
-        motor_sign = -self.direction
-        r = self.spool_radius_m
-        length_m = motor_sign * fb.turns_ticks * (2 * math.pi / ENCODER_TICKS) / self.gear * r
-        speed_m_s = motor_sign * fb.speed_rpm * (2 * math.pi / 60) / self.gear * r
-        current_a = fb.current_units / self.units_per_a
-        tension_n = self.direction * current_a * self.kt_nm_a / r
-        return length_m, speed_m_s, tension_n, current_a
+        lengths, speeds, tensions, currents = [], [], [], []
+        for i in range(len(self._gear)):
+            d, g, r = self._direction[i], self._gear[i], self._radius[i]
+            lengths.append(-d * fb.turns_ticks[i] * (2 * math.pi / ENCODER_TICKS) / g * r)
+            speeds.append(-d * fb.speed_rpm[i] * (2 * math.pi / 60) / g * r)
+            current = fb.current_units[i] / self._units_per_a[i]
+            currents.append(current)
+            tensions.append(d * current * self._kt[i] / r)
+        return lengths, speeds, tensions, currents
 
-    def _heat(self, current_a: np.ndarray, now_s: float) -> None:
+    def _heat(self, current_a: Sequence[float], now_s: float) -> None:
         if self._last_s is None:
             self._last_s = now_s
             return
         dt = max(now_s - self._last_s, 0.0)
         self._last_s = now_s
-        target = AMBIENT_C + THERMAL_RESISTANCE_K_W * self.resistance_ohm * current_a**2
-        self.temp_c += (target - self.temp_c) * (1.0 - math.exp(-dt / THERMAL_TIME_S))
+        blend = 1.0 - math.exp(-dt / THERMAL_TIME_S)
+        for i, current in enumerate(current_a):
+            target = AMBIENT_C + THERMAL_RESISTANCE_K_W * self._resistance[i] * current * current
+            self.temp_c[i] += (target - self.temp_c[i]) * blend

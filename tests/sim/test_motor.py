@@ -18,9 +18,7 @@ DT = 0.001
 def _free_spin(bank: MotorBank, seconds: float) -> None:
     """Turn free spools (no cable load) for a while."""
     for _ in range(int(seconds / DT)):
-        bank.update_current(DT)
-        bank.speed_rad_s += DT * bank.torque_nm() / bank.inertia_kg_m2
-        bank.angle_rad += DT * bank.speed_rad_s
+        bank.spin_free(DT)
 
 
 def test_speed_loop_tracks_on_a_free_spool():
@@ -42,11 +40,12 @@ def test_current_is_limited_by_driver_cable_and_back_emf():
     bank = MotorBank([GM6020, M2006], [0.015, 0.01], max_pull_n=[50.0, 1e6])
     bank.set_command(0, MODE_CURRENT, -5.0)  # pull harder than 50 N allows
     bank.set_command(1, MODE_CURRENT, 20.0)  # beyond the C610's 10 A
-    bank.update_current(DT)
+    bank.tick(0, DT)
+    bank.tick(1, DT)
     assert bank.current_a[0] == pytest.approx(-50.0 * 0.015 / GM6020.torque_constant_nm_a)
     assert bank.current_a[1] == pytest.approx(M2006.max_current_a)
-    bank.speed_rad_s[1] = M2006.max_speed_rpm * 2 * math.pi / 60  # at no-load speed: no torque left
-    bank.update_current(DT)
+    bank.speed[1] = M2006.max_speed_rpm * 2 * math.pi / 60  # at no-load speed: no torque left
+    bank.tick(1, DT)
     assert bank.current_a[1] == pytest.approx(0.0, abs=1e-9)
 
 
@@ -60,9 +59,9 @@ def test_feedback_is_quantised_counted_and_seeded():
         return sensors, sensors.encode(angle, speed, current, 0.0)
 
     sensors, fb = frame(7)
-    assert ((fb.angle_ticks >= 0) & (fb.angle_ticks < ENCODER_TICKS)).all()
-    assert fb.current_units.dtype.kind == "i" and np.abs(fb.current_units).max() <= 16384
-    length, speed_m_s, tension, current_a = sensors.decode(fb)
+    assert all(0 <= t < ENCODER_TICKS for t in fb.angle_ticks)
+    assert all(isinstance(u, int) for u in fb.current_units) and max(map(abs, fb.current_units)) <= 16384
+    length, speed_m_s, tension, current_a = map(np.array, sensors.decode(fb))
     tick_m = np.array([2 * math.pi / ENCODER_TICKS * 0.015, 2 * math.pi / ENCODER_TICKS / 36 * 0.01])
     assert np.abs(length - angle * [0.015, 0.01]).max() <= 2.5 * tick_m.max()
     assert abs(length[0]) > 0.9  # 10 turns of a 15 mm spool: the turns were counted
@@ -73,8 +72,8 @@ def test_feedback_is_quantised_counted_and_seeded():
     assert np.isnan(fb.temp_c[1]) and not np.isnan(fb.temp_c[0])
     _, again = frame(7)
     _, other = frame(8)
-    assert np.array_equal(fb.current_units, again.current_units)
-    assert not np.array_equal(fb.current_units, other.current_units)
+    assert fb.current_units == again.current_units
+    assert fb.current_units != other.current_units
 
 
 def test_paying_out_faster_than_the_arm_follows_leaves_the_cable_slack(planar):
