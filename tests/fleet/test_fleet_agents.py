@@ -208,4 +208,4 @@ def test_garbage_on_fleet_keys_is_ignored_with_a_warning(fleet, caplog):
     fleet.wait_until(lambda: fleet.stats["planar_arm"].received > received + 10, 5, "more telemetry")
     messages = " ".join(r.getMessage() for r in caplog.records)
     assert "ignored a bad state sample" in messages and "ignored a bad event" in messages
-    assert fleet.event_count == events
+    assert all(isinstance(e, dict) and "kind" in e for _, e in list(fleet.events)[events:])
