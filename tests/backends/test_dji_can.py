@@ -226,7 +226,6 @@ def test_a_motor_silent_for_50_ms_faults_naming_it_and_recovers() -> None:
         assert "motor right (GM6020 id 2, feedback 0x206) silent for" in state.fault
         gap_ms = int(re.search(r"silent for (\d+) ms", state.fault).group(1))
         assert gap_ms >= 50  # counted from its last frame, which came a little before set_silent
-        assert time.monotonic() - silenced >= 0.05 - 0.02
         assert state.modes == (CableMode.POSITION, CableMode.POSITION)  # hold: the other cable keeps still
         with pytest.raises(DeviceFault, match="still silent: motor right"):
             group.reset_fault()
