@@ -9,6 +9,10 @@ answers again the fault can be reset.
 Cable units: length_m = -direction · r · θ_out from the angle at start-up (0 there; pulling in
 shortens), speed likewise, tension_n = direction · K_t · I / r (the torque the motor applies, so it
 includes friction and spool inertia, as the paper's current-based contact sensing does).
+
+Without hardware: `backends.dji_can: {interface: virtual, channel: demo, emulate: true}` runs our
+motor emulator (spirob_fleet.backends.motor_emulator) on the virtual bus in the same process, so
+the same frames flow as on a real bus.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import can
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from spirob_fleet.backends.dji_protocol import (
     MultiTurnCounter,
@@ -36,6 +40,7 @@ from spirob_fleet.backends.dji_protocol import (
     spec_of,
 )
 from spirob_fleet.backends.loops import CableLoop, LoopGains
+from spirob_fleet.backends.motor_emulator import CableLoad, MotorEmulator
 from spirob_fleet.cable.group import CableGroupBase
 from spirob_fleet.cable.models import CableMode, CableReading, Lifecycle, SafeAction
 from spirob_fleet.device_config import DeviceConfig
@@ -58,6 +63,14 @@ class DjiCanOptions(BaseModel):
     startup_timeout_s: float = Field(1.0, gt=0, le=30, description="wait for every motor's first frame")
     speed_bandwidth_hz: float = Field(15.0, gt=0, le=100)
     position_bandwidth_hz: float = Field(3.0, gt=0, le=30)
+    emulate: bool = Field(False, description="run our motor emulator on the virtual bus: demos, no hardware")
+    emulator_seed: int = 0
+
+    @model_validator(mode="after")
+    def _emulate_virtual_only(self) -> DjiCanOptions:
+        if self.emulate and self.interface != "virtual":
+            raise ValueError("emulate needs interface: virtual (the emulator never talks to real motors)")
+        return self
 
 
 def parse_options(config: DeviceConfig) -> DjiCanOptions:
@@ -142,9 +155,11 @@ class DjiCanGroup(CableGroupBase):
     """A cable group on one CAN bus of DJI motors."""
 
     def __init__(self, config: DeviceConfig, bus: can.BusABC, options: DjiCanOptions, *,
-                 clock: Callable[[], float] = time.monotonic, own_bus: bool = True) -> None:
+                 clock: Callable[[], float] = time.monotonic, own_bus: bool = True,
+                 emulator: MotorEmulator | None = None) -> None:
         check_bus(config)
         super().__init__(config.group_info())
+        self._emulator = emulator
         self._bus, self._own_bus, self._options, self._clock = bus, own_bus, options, clock
         self._motors = [_make_motor(c, options) for c in config.cables]
         self._by_feedback = {m.feedback_id: m for m in self._motors}
@@ -216,6 +231,8 @@ class DjiCanGroup(CableGroupBase):
             self._send_currents({m.frame_id: {} for m in self._motors})  # zero torque on the way out
         if self._own_bus:
             self._bus.shutdown()
+        if self._emulator is not None:
+            self._emulator.close()
 
     # --- the bus thread -------------------------------------------------------------------------
     @staticmethod
@@ -305,12 +322,25 @@ def create(config: DeviceConfig) -> DjiCanGroup:
     """Open the bus named in `backends.dji_can` and start driving the device's motors."""
     options = parse_options(config)
     check_bus(config)
+    emulator = None
+    if options.emulate:
+        loads = {(c.motor, c.bus_id): CableLoad(spool_radius_m=c.spool_radius_m, direction=c.direction)
+                 for c in config.cables}
+        emulator = MotorEmulator(options.channel, list(loads), loads=loads, seed=options.emulator_seed)
     try:
         bus = can.Bus(interface=options.interface, channel=options.channel, bitrate=options.bitrate)
     except (can.CanError, OSError, ValueError, ImportError) as exc:
+        if emulator is not None:
+            emulator.close()
         raise ConfigError(
             f"device {config.name!r}: cannot open CAN {options.interface}:{options.channel}: {exc}",
             hint=f"bring the interface up: sudo ip link set {options.channel} up type can bitrate "
             f"{options.bitrate}",
         ) from None
-    return DjiCanGroup(config, bus, options)
+    try:
+        return DjiCanGroup(config, bus, options, emulator=emulator)
+    except BaseException:
+        bus.shutdown()
+        if emulator is not None:
+            emulator.close()
+        raise

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import threading
 import time
 import uuid
 from collections.abc import Iterator
@@ -114,6 +115,26 @@ def test_project_device_files_pass_the_bus_checks() -> None:
         cfg = load_device_file(path)
         dji_can.parse_options(cfg)
         dji_can.check_bus(cfg)
+
+
+def test_emulate_is_for_the_virtual_bus_only() -> None:
+    with pytest.raises(ConfigError, match="emulate needs interface: virtual"):
+        dji_can.create(config([cable("a", "M2006", 1)], interface="socketcan", emulate=True))
+
+
+def test_emulated_device_runs_from_its_file_alone() -> None:
+    cfg = config([cable("left", "GM6020", 1), cable("right", "GM6020", 2, direction=-1)], emulate=True)
+    group = dji_can.create(cfg)
+    try:
+        group.activate()
+        target = run(group, 0.1).cables[0].length_m - 0.02
+        group.command([CableCommand(cable="left", mode=CableMode.POSITION, setpoint=target)])
+        state = run(group, 1.5)
+        assert state.lifecycle is Lifecycle.ACTIVE
+        assert state.cables[0].length_m == pytest.approx(target, abs=0.001)
+    finally:
+        group.close()
+    assert not [t for t in threading.enumerate() if t.name in ("motor-emulator", "dji_can:arm")]
 
 
 # --- cable units -----------------------------------------------------------------------------------
