@@ -48,6 +48,9 @@ class CableDrive:
         self._ten_length = data.ten_length
         self._ten_velocity = data.ten_velocity
         self._ctrl = data.ctrl
+        bank = self.bank
+        self._plan = [(tuple(self.tendon_ids[m]), tuple(self.actuator_ids[m]), self.zero_m[m], bank.radius[m],
+                       bank.inertia[m]) for m in range(bank.n)]
         self._set_armature()
 
     @property
@@ -69,41 +72,41 @@ class CableDrive:
         """One motor tick: sync taut spools to their cables, run the firmware, apply the forces."""
         bank = self.bank
         length, velocity, ctrl = self._ten_length, self._ten_velocity, self._ctrl
-        angle, speed, radius, inertia = bank.angle, bank.speed, bank.radius, bank.inertia
-        slack, tension = self.slack, self.tension
+        angle, speed = bank.angle, bank.speed
+        slack, tension, tick = self.slack, self.tension, bank.tick
         changed = False
-        for m in range(bank.n):
-            tids = self.tendon_ids[m]
+        for m, (tids, aids, zero, r, inertia) in enumerate(self._plan):
             if len(tids) == 1:
                 t = tids[0]
-                e = length[t] - self.zero_m[m]
+                e = length[t] - zero
                 e_dot = velocity[t]
             else:
                 k = len(tids)
-                e = sum(length[t] for t in tids) / k - self.zero_m[m]
-                e_dot = sum(velocity[t] for t in tids) / k
-            r = radius[m]
-            if slack[m] and angle[m] * r <= e + TAUT_TOLERANCE_M:  # the arm took up the slack
-                slack[m] = False
+                e = sum([length[t] for t in tids]) / k - zero
+                e_dot = sum([velocity[t] for t in tids]) / k
+            is_slack = slack[m]
+            if is_slack and angle[m] * r <= e + TAUT_TOLERANCE_M:  # the arm took up the slack
+                is_slack = slack[m] = False
                 changed = True
-            if not slack[m]:
+            if not is_slack:
                 angle[m] = e / r
                 speed[m] = e_dot / r
-            torque = bank.tick(m, dt_s)
-            if not slack[m] and torque > 0.0:  # pushing cable out faster than the arm takes it
-                slack[m] = True
+            torque = tick(m, dt_s)
+            if not is_slack and torque > 0.0:  # pushing cable out faster than the arm takes it
+                is_slack = slack[m] = True
                 changed = True
-            if slack[m]:
-                force = 0.0
-                speed[m] += dt_s * torque / inertia[m]
+            if is_slack:
+                tension[m] = 0.0
+                speed[m] += dt_s * torque / inertia
                 angle[m] += dt_s * speed[m]
+                for a in aids:
+                    ctrl[a] = 0.0
             else:
                 force = torque / r
-            tension[m] = -force
-            aids = self.actuator_ids[m]
-            share = force / len(aids)
-            for a in aids:
-                ctrl[a] = share
+                tension[m] = -force
+                share = force / len(aids)
+                for a in aids:
+                    ctrl[a] = share
         if changed:
             self._set_armature()
 

@@ -34,6 +34,8 @@ MODE_POSITION = 3
 
 FRICTION_SMOOTHING_RAD_S = 0.5
 """Coulomb friction is tanh-smoothed over this speed so that it does not chatter at rest."""
+INV_FRICTION_SMOOTHING = 1.0 / FRICTION_SMOOTHING_RAD_S
+tanh = math.tanh
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,6 +74,8 @@ class MotorBank:
         self.integral = [0.0] * n
         self.mode = [MODE_RELAXED] * n
         self.setpoint = [0.0] * n  # A (current), rad/s (speed) or rad (position), at the spool
+        self._const = [(self.kp[i], self.ki[i], self.kpos[i], self.w0[i], self.imax[i], self.pull_limit[i],
+                        self.kt[i], self.friction[i], self.imax[i] / self.ki[i]) for i in range(n)]
 
     # --- arrays for sensors and tests ---------------------------------------------------------
     @property
@@ -104,22 +108,21 @@ class MotorBank:
 
     def tick(self, i: int, dt_s: float) -> float:
         """Run motor i's firmware for one tick; returns its net spool torque (N·m, payout +)."""
+        kp, ki, kpos, w_max, i_max, pull, kt, friction, windup = self._const[i]
         mode = self.mode[i]
         w = self.speed[i]
-        w_max = self.w0[i]
-        i_max = self.imax[i]
         if mode >= MODE_SPEED:
             if mode == MODE_POSITION:
-                w_ref = self.kpos[i] * (self.setpoint[i] - self.angle[i])
+                w_ref = kpos * (self.setpoint[i] - self.angle[i])
                 w_ref = w_max if w_ref > w_max else -w_max if w_ref < -w_max else w_ref
             else:
                 w_ref = self.setpoint[i]
             err = w_ref - w
-            lim = i_max / self.ki[i]  # anti-windup: the integral alone never asks for more than i_max
+            # anti-windup: the integral alone never asks for more than i_max
             integ = self.integral[i] + err * dt_s
-            integ = lim if integ > lim else -lim if integ < -lim else integ
+            integ = windup if integ > windup else -windup if integ < -windup else integ
             self.integral[i] = integ
-            cmd = self.kp[i] * err + self.ki[i] * integ
+            cmd = kp * err + ki * integ
         elif mode == MODE_CURRENT:
             cmd = self.setpoint[i]
         else:
@@ -129,11 +132,10 @@ class MotorBank:
         hi = i_max * (1.0 - ratio)
         hi = i_max if hi > i_max else -i_max if hi < -i_max else hi
         lo = -i_max * (1.0 + ratio)
-        pull = self.pull_limit[i]
         lo = -pull if lo < -pull else i_max if lo > i_max else lo
         cmd = hi if cmd > hi else lo if cmd < lo else cmd
         self.current[i] = cmd
-        return self.kt[i] * cmd - self.friction[i] * math.tanh(w / FRICTION_SMOOTHING_RAD_S)
+        return kt * cmd - friction * tanh(w * INV_FRICTION_SMOOTHING)
 
     def spin_free(self, dt_s: float) -> None:
         """One tick of every spool turning on its own (no cable load): firmware, then J·dω/dt = τ."""

@@ -23,6 +23,7 @@ WINDING_RESISTANCE_OHM = {"GM6020": 1.8, "M2006": 0.5}
 THERMAL_RESISTANCE_K_W = 4.0
 THERMAL_TIME_S = 300.0
 AMBIENT_C = 25.0
+NOISE_BATCH = 1024
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,26 +65,28 @@ class MotorSensors:
         self._radius = self.spool_radius_m.tolist()
         self._direction = [int(v) for v in self.direction]
         self._resistance = self.resistance_ohm.tolist()
+        self._uniforms: list[float] = []  # noise drawn from `rng` in batches (a draw per call costs µs)
+        self._normals: list[float] = []
 
     def encode(self, angle_rad: Sequence[float], speed_rad_s: Sequence[float], current_a: Sequence[float],
                now_s: float) -> Feedback:
         """Feedback frames for spool angle/speed/current (payout positive) at time `now_s`."""
         n = len(self.gear)
         k = self.angle_noise_ticks  # uniform integer jitter in [-k, k]
-        jitter = [math.floor(u * (2 * k + 1)) - k for u in self.rng.random(n).tolist()] if k else [0] * n
         sigma = self.current_noise_units
-        noise = [sigma * z for z in self.rng.standard_normal(n).tolist()] if sigma else [0.0] * n
         turns, angles, rpms, units = [], [], [], []
         ticks_per_rad = ENCODER_TICKS / (2 * math.pi)
         for i in range(n):
+            jitter = math.floor(self._uniform() * (2 * k + 1)) - k if k else 0
+            noise = sigma * self._normal() if sigma else 0.0
             sign = -self._direction[i]  # direction 1: pulling in (negative payout) turns the motor forwards
             g = self._gear[i]
-            ticks = math.floor(sign * angle_rad[i] * g * ticks_per_rad + jitter[i])
+            ticks = math.floor(sign * angle_rad[i] * g * ticks_per_rad + jitter)
             turns.append(ticks)
             angles.append(ticks % ENCODER_TICKS)
             rpms.append(round(sign * speed_rad_s[i] * g * 60 / (2 * math.pi)))
             fs = self._full_scale[i]
-            raw = round(sign * current_a[i] * self._units_per_a[i] + noise[i])
+            raw = round(sign * current_a[i] * self._units_per_a[i] + noise)
             units.append(fs if raw > fs else -fs if raw < -fs else raw)
         self._heat(current_a, now_s)
         temp = [float(round(self.temp_c[i])) if self._reports_temp[i] else math.nan for i in range(n)]
@@ -104,6 +107,16 @@ class MotorSensors:
             currents.append(current)
             tensions.append(d * current * self._kt[i] / r)
         return lengths, speeds, tensions, currents
+
+    def _uniform(self) -> float:
+        if not self._uniforms:
+            self._uniforms = self.rng.random(NOISE_BATCH).tolist()
+        return self._uniforms.pop()
+
+    def _normal(self) -> float:
+        if not self._normals:
+            self._normals = self.rng.standard_normal(NOISE_BATCH).tolist()
+        return self._normals.pop()
 
     def _heat(self, current_a: Sequence[float], now_s: float) -> None:
         if self._last_s is None:
