@@ -2,27 +2,41 @@
 
 `PenEmulator().port` is a path pyserial can open like the real /dev/ttyACM0. A thread sends a
 hello line at start and every second and samples at `rate_hz`; the test moves the sliders, makes
-the stream go silent or writes raw garbage. Slider jitter comes from the seed.
+the stream go silent or writes raw garbage, or gives a `motion` (a hand moving the sliders).
+Slider jitter comes from the seed.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 import time
 import tty
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from spirob_fleet.backends.pen_serial import PROTOCOL_VERSION, Hello, Sample, format_line
 
 
+def squeeze_motion(n_sliders: int, travel_mm: float = 4.0,
+                   period_s: float = 5.0) -> Callable[[float], list[float]]:
+    """A hand squeezing the sliders in turn: each goes 0 → travel_mm → 0 once per period."""
+
+    def motion(t_s: float) -> list[float]:
+        return [travel_mm * 0.5 * (1 - math.cos(2 * math.pi * t_s / period_s + k * math.pi))
+                for k in range(n_sliders)]
+
+    return motion
+
+
 class PenEmulator:
     """The gripper's firmware on a pty: hello, then `P` samples of its sliders."""
 
     def __init__(self, n_sliders: int = 2, *, rate_hz: float = 100.0, jitter_mm: float = 0.0, seed: int = 0,
-                 version: int = PROTOCOL_VERSION, start: bool = True) -> None:
+                 version: int = PROTOCOL_VERSION, motion: Callable[[float], Sequence[float]] | None = None,
+                 start: bool = True) -> None:
         self._master, self._slave = os.openpty()
         tty.setraw(self._slave)  # no echo, no line-end translation: a USB CDC port behaves so
         os.set_blocking(self._master, False)
@@ -30,6 +44,7 @@ class PenEmulator:
         self._n, self._period_s, self._jitter_mm, self._version = n_sliders, 1.0 / rate_hz, jitter_mm, version
         self._rng = np.random.default_rng(seed)
         self._sliders_mm = [0.0] * n_sliders
+        self._motion = motion  # a hand: slider travels (mm) at t s after start
         self._silent = False
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -83,7 +98,10 @@ class PenEmulator:
             jitter = np.zeros(self._n)
             if self._jitter_mm > 0:
                 jitter = self._rng.normal(0.0, self._jitter_mm, self._n)
-            t_ms = int((time.monotonic() - self._t0) * 1000) & 0xFFFFFFFF
+            t_s = time.monotonic() - self._t0
+            if self._motion is not None:
+                self._sliders_mm = [float(v) for v in self._motion(t_s)]
+            t_ms = int(t_s * 1000) & 0xFFFFFFFF
             sliders = tuple(s + float(j) for s, j in zip(self._sliders_mm, jitter, strict=True))
             msg = Sample(self._seq, t_ms, sliders)
             self._seq = (self._seq + 1) & 0xFFFF

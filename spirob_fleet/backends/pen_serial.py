@@ -10,6 +10,9 @@ The gripper's two sliders pull its two cables by hand; its microcontroller repor
 (uint32, wraps); `sK_mm` is slider K's travel from its rest position in mm (decimal); `CS` is two
 hex digits, the XOR of every byte between the line's start and `*` (as NMEA). The host never writes.
 
+Without hardware, `backends.pen_serial: {emulate: true}` reads our emulator (pen_emulator.py: a
+hand squeezing the sliders in turn) through a pseudo-terminal.
+
 Cable K's length is `m_per_mm · (sK_mm − zero_mm)`. A stream silent for `timeout_s`, or
 `max_bad_lines` malformed lines in a row, puts the device in fault, quoting the last line.
 """
@@ -20,14 +23,18 @@ import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import serial
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from spirob_fleet.cable.group import CableGroupBase
 from spirob_fleet.cable.models import CableMode, CableReading
 from spirob_fleet.device_config import DeviceConfig
 from spirob_fleet.errors import ConfigError, DeviceFault, ReadOnlyDevice
+
+if TYPE_CHECKING:
+    from spirob_fleet.backends.pen_emulator import PenEmulator
 
 PROTOCOL_VERSION = 1
 DEVICE_NAME = "spirob-pen"
@@ -102,12 +109,21 @@ class PenSerialOptions(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    port: str = Field(min_length=1, description="e.g. /dev/ttyACM0")
+    port: str | None = Field(None, min_length=1, description="e.g. /dev/ttyACM0 (not with emulate)")
     baudrate: int = Field(115200, gt=0)
-    m_per_mm: float = Field(0.001, description="cable displacement per mm of slider travel (signed)")
+    m_per_mm: float = Field(-0.001, description="cable length change per mm of slider travel (signed; "
+                            "by default pushing a slider pulls its cable in)")
     zero_mm: float = Field(0.0, description="slider travel where the cable length is 0")
     timeout_s: float = Field(0.1, gt=0, le=10, description="no sample this long → fault")
     max_bad_lines: int = Field(3, ge=1, le=1000, description="malformed lines in a row → fault")
+
+    emulate: bool = Field(False, description="read our pen emulator on a pty: demos, no hardware")
+
+    @model_validator(mode="after")
+    def _port_or_emulate(self) -> PenSerialOptions:
+        if (self.port is None) == (not self.emulate):
+            raise ValueError("give either `port` (the gripper's serial port) or `emulate: true`")
+        return self
 
     @field_validator("m_per_mm")
     @classmethod
@@ -120,9 +136,11 @@ class PenSerialOptions(BaseModel):
 class PenSerialGroup(CableGroupBase):
     """The micro gripper's cables as a read-only cable group."""
 
-    def __init__(self, config: DeviceConfig, port: serial.SerialBase, options: PenSerialOptions) -> None:
+    def __init__(self, config: DeviceConfig, port: serial.SerialBase, options: PenSerialOptions, *,
+                 emulator: PenEmulator | None = None) -> None:
         super().__init__(config.group_info())
-        self._port, self._options = port, options
+        self._port, self._options, self._emulator = port, options, emulator
+        self._port_name = port.port or "?"
         n = len(config.cables)
         self._lengths_m = [math.nan] * n
         self._speeds_m_s = [math.nan] * n
@@ -148,7 +166,7 @@ class PenSerialGroup(CableGroupBase):
         try:
             chunk = self._port.read(4096)
         except (serial.SerialException, OSError) as exc:
-            self._fail(f"serial port {self._options.port} lost: {exc}")
+            self._fail(f"serial port {self._port_name} lost: {exc}")
             return
         self._buffer += chunk
         *lines, self._buffer = self._buffer.split(b"\n")
@@ -159,7 +177,7 @@ class PenSerialGroup(CableGroupBase):
             self._take(line, now_s)
         if self._problem is None and now_s - self._last_good_s > self._options.timeout_s:
             quoted = self._last_line.decode("ascii", "replace")[:80]
-            self._problem = (f"pen stream on {self._options.port} silent for "
+            self._problem = (f"pen stream on {self._port_name} silent for "
                              f"{(now_s - self._last_good_s) * 1000:.0f} ms (last line: {quoted!r})")
         if self._problem is not None:
             self._fail(self._problem)
@@ -174,13 +192,13 @@ class PenSerialGroup(CableGroupBase):
             self.bad_lines += 1
             self._bad_in_row += 1
             if self._bad_in_row >= self._options.max_bad_lines:
-                self._problem = f"pen stream on {self._options.port} garbled: {exc}"
+                self._problem = f"pen stream on {self._port_name} garbled: {exc}"
             return
         n = len(self._lengths_m)
         if isinstance(msg, Hello):
             self.hello = msg
             if msg.version != PROTOCOL_VERSION or msg.n_sliders != n:
-                self._problem = (f"pen on {self._options.port} says {line.decode().strip()!r}: want protocol "
+                self._problem = (f"pen on {self._port_name} says {line.decode().strip()!r}: want protocol "
                                  f"{PROTOCOL_VERSION} with {n} sliders")
             return
         if len(msg.sliders_mm) != n:
@@ -224,6 +242,8 @@ class PenSerialGroup(CableGroupBase):
 
     def _on_close(self) -> None:
         self._port.close()
+        if self._emulator is not None:
+            self._emulator.close()
 
 
 def parse_options(config: DeviceConfig) -> PenSerialOptions:
@@ -237,14 +257,23 @@ def parse_options(config: DeviceConfig) -> PenSerialOptions:
 
 
 def create(config: DeviceConfig) -> PenSerialGroup:
-    """Open the gripper's serial port named in `backends.pen_serial`."""
+    """Open the gripper's serial port named in `backends.pen_serial` (or start the emulator)."""
     if not config.read_only:
         raise ConfigError(f"device {config.name!r}: pen_serial only reads the gripper",
                           hint="set `read_only: true` in the device file")
     options = parse_options(config)
+    emulator = None
+    if options.emulate:
+        from spirob_fleet.backends.pen_emulator import PenEmulator, squeeze_motion  # it imports this module
+
+        n = len(config.cables)
+        emulator = PenEmulator(n_sliders=n, motion=squeeze_motion(n))
+    port_name = emulator.port if emulator is not None else options.port
     try:
-        port = serial.Serial(options.port, options.baudrate, timeout=0)
+        port = serial.Serial(port_name, options.baudrate, timeout=0)
     except (serial.SerialException, OSError, ValueError) as exc:
-        raise ConfigError(f"device {config.name!r}: cannot open {options.port}: {exc}",
+        if emulator is not None:
+            emulator.close()
+        raise ConfigError(f"device {config.name!r}: cannot open {port_name}: {exc}",
                           hint="is the gripper plugged in? (ls /dev/ttyACM* /dev/ttyUSB*)") from None
-    return PenSerialGroup(config, port, options)
+    return PenSerialGroup(config, port, options, emulator=emulator)

@@ -189,3 +189,25 @@ def test_lost_lines_and_a_wrapping_device_clock() -> None:
             group.close()
     finally:
         emulator.close()
+
+
+def test_port_or_emulate_exactly_one() -> None:
+    cfg = pen_config("/dev/null").model_copy(update={"backends": {"pen_serial": {}}})
+    with pytest.raises(ConfigError, match="either `port`"):
+        pen_serial.create(cfg)
+    with pytest.raises(ConfigError, match="either `port`"):
+        pen_serial.create(pen_config("/dev/null", emulate=True))
+
+
+def test_emulated_pen_from_its_file_alone_squeezes_the_sliders() -> None:
+    cfg = pen_config("/dev/null").model_copy(update={"backends": {"pen_serial": {"emulate": True}}})
+    group = pen_serial.create(cfg)
+    try:
+        early = [c.length_m for c in run(group, 0.8).cables]
+        late = [c.length_m for c in run(group, 0.5).cables]
+        assert group.lifecycle is Lifecycle.CONFIGURED
+        # in the first half of the 5 s squeeze slider 1 goes in (its cable pulled in), slider 2 eases out
+        assert late[0] < early[0] < 0 and early[1] < late[1] < 0
+        assert all(-0.004 - 1e-9 <= x <= 0 for x in early + late)
+    finally:
+        group.close()
