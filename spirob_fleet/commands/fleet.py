@@ -96,7 +96,12 @@ def _cmd_agent(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    run_agent(config, network, stop, telemetry_hz=args.telemetry_hz, on_ready=ready)
+    from spirob_fleet.recording.recorder import agent_recorder
+
+    # every agent can record a run into rerun when a mission asks it to ("record" op)
+    run_agent(
+        config, network, stop, telemetry_hz=args.telemetry_hz, on_ready=ready, recorder_factory=agent_recorder
+    )
     print(f"agent {config.name} stopped", flush=True)
     return 0
 

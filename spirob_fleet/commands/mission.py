@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
@@ -88,11 +87,8 @@ def _control(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from spirob_fleet.mission.engine import MissionEngine
-    from spirob_fleet.mission.observers import ProgressPrinter, RecorderObserver
+    from spirob_fleet.mission.observers import ProgressPrinter
     from spirob_fleet.mission.spec import load_mission
-    from spirob_fleet.recording.mission_recorder import MissionRecorder
-    from spirob_fleet.recording.runs import Run
 
     spec = load_mission(args.file)
     observers = [] if args.quiet else [ProgressPrinter()]
@@ -100,74 +96,36 @@ def _run(args: argparse.Namespace) -> int:
         return _run_local(args, spec, observers)
     from spirob_fleet.commands.fleet import network_from_args
     from spirob_fleet.fleet.client import FleetClient
-    from spirob_fleet.fleet.keys import FleetKeys
-    from spirob_fleet.mission.control import MissionControlServer
+    from spirob_fleet.mission.engine import MissionEngine
+    from spirob_fleet.mission.live import run_mission_live
     from spirob_fleet.mission.port import LiveFleet
 
     network = network_from_args(args)
     if network.fleet != spec.fleet and args.fleet == "default":
         network = network.model_copy(update={"fleet": spec.fleet})
-    client = FleetClient.connect(network)
-    try:
-        fleet = LiveFleet(client)
+    with FleetClient.connect(network) as client:
         if args.dry_run:
-            engine = MissionEngine(spec, fleet, preflight_timeout_s=args.preflight_timeout_s)
+            engine = MissionEngine(spec, LiveFleet(client), preflight_timeout_s=args.preflight_timeout_s)
+            engine.ctx.drones = dict.fromkeys(_drone_names(args.devices, spec))
             engine.preflight()
             print(f"{args.file}: dry run ok — devices alive: {', '.join(spec.devices())}; nothing moved")
             return 0
-        run = Run.create(args.runs_dir, wall_s=time.time(), mission=spec.name, devices=tuple(spec.devices()))
-        manifest = run.manifest
-        recorder = MissionRecorder(run.dir, manifest.recording_id, spec.name)
-        observers.append(RecorderObserver(recorder))
-        recording = _start_agent_recordings(client, spec.devices(), run.dir, manifest.recording_id)
-        engine = MissionEngine(
+        result = run_mission_live(
             spec,
-            fleet,
-            run_dir=run.dir,
+            client,
+            runs_dir=args.runs_dir,
+            devices_dir=args.devices,
             observers=observers,
             preflight_timeout_s=args.preflight_timeout_s,
             source=str(args.file),
         )
-        control = MissionControlServer(client._session, FleetKeys(network.fleet), engine)
-        try:
-            result = engine.run()
-        finally:
-            control.close()
-            _stop_agent_recordings(client, recording)
-            recorder.close()
-            run.finish(engine_outcome(engine), time.time())
-    finally:
-        client.close()
     return _report(result)
 
 
-def engine_outcome(engine) -> str:
-    """The outcome the result file holds (for the run's manifest)."""
-    from spirob_fleet.mission.engine import RESULT_FILE
+def _drone_names(devices_dir: Path, spec) -> list[str]:
+    from spirob_fleet.mission.live import drone_files
 
-    path = engine.run_dir / RESULT_FILE if engine.run_dir else None
-    if path and path.exists():
-        return json.loads(path.read_text()).get("outcome", "failure")
-    return "failure"
-
-
-def _start_agent_recordings(client, devices, run_dir: Path, recording_id: str) -> list[str]:
-    started = []
-    for device in devices:
-        try:
-            client.command(device, "record", run_dir=str(run_dir.resolve()), recording_id=recording_id)
-            started.append(device)
-        except Exception as exc:  # a device that cannot record still runs the mission
-            print(f"note: {device} does not record this run: {exc}", file=sys.stderr)
-    return started
-
-
-def _stop_agent_recordings(client, devices: list[str]) -> None:
-    for device in devices:
-        try:
-            client.command(device, "record_stop")
-        except Exception as exc:
-            print(f"note: {device} did not close its recording: {exc}", file=sys.stderr)
+    return list(drone_files(devices_dir, spec.devices()))
 
 
 def _run_local(args: argparse.Namespace, spec, observers) -> int:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -44,16 +45,22 @@ class MissionContext:
         return self.fleet.now_s() - self.paused_total_s
 
     def step_started(self, record: StepRecord) -> None:
-        for o in self.observers:
-            o.step_started(record)
+        self._tell("step_started", record)
 
     def step_finished(self, record: StepRecord) -> None:
-        for o in self.observers:
-            o.step_finished(record)
+        self._tell("step_finished", record)
 
     def progress(self, text: str) -> None:
-        for o in self.observers:
-            o.message(text)
+        self._tell("message", text)
+
+    def _tell(self, method: str, arg: Any) -> None:
+        """Tell every observer; one that fails (a log that cannot be written) never stops the mission."""
+        for o in list(self.observers):
+            try:
+                getattr(o, method)(arg)
+            except SpirobError as exc:
+                self.observers.remove(o)
+                print(f"warning: {type(o).__name__} stopped: {exc.message}", file=sys.stderr)
 
     def drive(self, device: str) -> None:
         """Mark a device as driven by this mission (kept alive; made safe at the end of a failure)."""

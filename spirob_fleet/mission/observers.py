@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import sys
 import time
 from typing import Any, TextIO
@@ -52,7 +53,9 @@ class RecorderObserver:
         self.recorder = recorder
 
     def _key(self, record: StepRecord) -> str:
-        return f"{record.path or 'mission'} {record.name}".strip()
+        """An entity-path-safe step key: its path in the mission tree and its name."""
+        raw = f"{record.path or 'mission'}-{record.name}" if record.path else "mission"
+        return re.sub(r"[^A-Za-z0-9_.\-]", "_", raw.replace("[", "_").replace("]", ""))
 
     def step_started(self, record: StepRecord) -> None:
         params = {"attempt": record.attempts}

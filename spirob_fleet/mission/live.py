@@ -1,0 +1,156 @@
+"""Run a mission on the live fleet: run folder, rerun recordings of every process, drones, control.
+
+This is what `spirob-fleet mission run` and `spirob-fleet demo` do around the engine: make the run
+folder (`runs/<run_id>/` with its manifest and one recording id), record the mission's steps, tell
+every agent the mission names to record into the same run, connect to the mission's drones over
+MAVLink (their pose is logged too), serve pause/resume/abort, and close all of it whatever happens.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from spirob_fleet.device_config import DeviceKind, load_device_file
+from spirob_fleet.errors import SpirobError
+from spirob_fleet.fleet.keys import FleetKeys
+from spirob_fleet.mission.control import MissionControlServer
+from spirob_fleet.mission.engine import MissionEngine, MissionResult
+from spirob_fleet.mission.observers import RecorderObserver
+from spirob_fleet.mission.port import LiveFleet
+from spirob_fleet.mission.spec import MissionSpec
+
+DRONE_LOG_HZ = 10.0
+
+
+def drone_files(devices_dir: Path, names: list[str]) -> dict[str, Path]:
+    """The device files of the drones among `names` in a devices folder."""
+    found = {}
+    for path in sorted(Path(devices_dir).glob("*.yaml")):
+        config = load_device_file(path)
+        if config.kind is DeviceKind.DRONE and config.name in names:
+            found[config.name] = path
+    return found
+
+
+class _DroneLogger:
+    """Samples each drone link's state and logs it (trajectory, attitude, mode) until closed."""
+
+    def __init__(self, links: dict[str, Any], recorders: dict[str, Any]) -> None:
+        self.links, self.recorders = links, recorders
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name="drone-log", daemon=True)
+        self._thread.start()
+
+    def _loop(self) -> None:
+        from spirob_fleet.drone.bridge import pose_message
+
+        while not self._stop.wait(1.0 / DRONE_LOG_HZ):
+            for name, link in self.links.items():
+                state = link.state()
+                msg = pose_message(state)
+                w, x, y, z = msg["quat_wxyz"]
+                now = time.time()
+                with contextlib.suppress(SpirobError, ValueError):
+                    self.recorders[name].pose(tuple(msg["position_m"]), (x, y, z, w), now)
+                    self.recorders[name].status(state.mode, state.armed, now)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        for recorder in self.recorders.values():
+            recorder.close()
+
+
+def run_mission_live(
+    spec: MissionSpec,
+    client: Any,
+    *,
+    runs_dir: Path,
+    devices_dir: Path = Path("devices"),
+    observers: list[Any] | None = None,
+    preflight_timeout_s: float = 10.0,
+    source: str | None = None,
+) -> MissionResult:
+    """Run `spec` on the fleet `client` sees; returns the result (its file is in the run folder)."""
+    from spirob_fleet.drone.launch import load_drone
+    from spirob_fleet.drone.link import DroneLink
+    from spirob_fleet.recording.drone_recorder import DroneRecorder
+    from spirob_fleet.recording.mission_recorder import MissionRecorder
+    from spirob_fleet.recording.runs import Run
+
+    observers = list(observers or [])
+    drones = drone_files(devices_dir, spec.devices())
+    run = Run.create(runs_dir, wall_s=time.time(), mission=spec.name, devices=tuple(spec.devices()))
+    recording_id = run.manifest.recording_id
+    links: dict[str, Any] = {}
+    recorders: dict[str, Any] = {}
+    mission_recorder = MissionRecorder(run.dir, recording_id, spec.name)
+    observers.append(RecorderObserver(mission_recorder))
+    recording: list[str] = []
+    engine: MissionEngine | None = None
+    control = drone_log = None
+    outcome = "failure"
+    try:
+        for name, path in drones.items():
+            links[name] = DroneLink.from_settings(load_drone(path)).connect()
+            recorders[name] = DroneRecorder(run.dir, recording_id, name)
+        drone_log = _DroneLogger(links, recorders) if links else None
+        engine = MissionEngine(
+            spec,
+            LiveFleet(client),
+            run_dir=run.dir,
+            observers=observers,
+            drones=links,
+            preflight_timeout_s=preflight_timeout_s,
+            source=source,
+        )
+        for name, link in links.items():
+            link.on_link_lost(
+                lambda lost, name=name: engine.abort(f"drone {name}: MAVLink link lost ({lost})")
+            )
+        recording = _start_recordings(
+            client, [d for d in spec.devices() if d not in links], run.dir, recording_id
+        )
+        control = MissionControlServer(_session_of(client), FleetKeys(client.keys.fleet), engine)
+        result = engine.run()
+        outcome = result.outcome
+        return result
+    finally:
+        if control is not None:
+            control.close()
+        _stop_recordings(client, recording)
+        if drone_log is not None:
+            drone_log.close()
+        for link in links.values():
+            link.close()
+        mission_recorder.close()
+        run.finish(outcome, time.time())
+
+
+def _session_of(client: Any) -> Any:
+    """The Zenoh session under a FleetClient."""
+    return getattr(client, "session", None) or client._session
+
+
+def _start_recordings(client: Any, devices: list[str], run_dir: Path, recording_id: str) -> list[str]:
+    started = []
+    for device in devices:
+        try:
+            client.command(device, "record", run_dir=str(run_dir.resolve()), recording_id=recording_id)
+            started.append(device)
+        except SpirobError as exc:  # a device that cannot record still runs the mission
+            print(f"note: {device} does not record this run: {exc.message}", file=sys.stderr)
+    return started
+
+
+def _stop_recordings(client: Any, devices: list[str]) -> None:
+    for device in devices:
+        try:
+            client.command(device, "record_stop")
+        except SpirobError as exc:
+            print(f"note: {device} did not close its recording: {exc.message}", file=sys.stderr)
