@@ -1,0 +1,28 @@
+# The octopus-inspired grasp of the 2-cable planar arm (the paper's Figure 3): packing, reaching
+# with F1⁰ = −c1·p + c2·α + c0 on the holding cable, contact from the reaching motor's current,
+# wrapping (the holding torque ramped to zero), grasping, and a hold check.
+#   spirob-fleet mission run missions/octopus_grasp.yaml --local
+# The contact threshold below was set by missions/calibrate_contact.yaml (its largest no-contact
+# current × 1.1 at this F1⁰); delete `contact_current_a` to use the device's calibration store
+# (calibration/planar_arm.json) instead — profile-based and so more sensitive.
+name: octopus_grasp
+description: planar_arm reaches, wraps and grasps a 50 mm cylinder (held in place, as handed by a person)
+scene:
+  planar_arm:
+    - {kind: cylinder, name: cup, diameter_m: 0.05, height_m: 0.1, position_m: [0.345, 0.1, 0.05], fixed: true}
+steps:
+  - type: activate
+    devices: [planar_arm]
+  - type: octopus_grasp
+    name: grasp the cup
+    device: planar_arm
+    target: {object: cup}        # its position from the scene, as a camera would give it
+    hold_cable: left
+    reach_cable: right
+    contact_current_a: 0.35 A
+    wrap_time_s: 1.5
+    grasp_tension_n: 30 N
+    timeout_s: 40
+  - type: safe
+    devices: [planar_arm]
+    action: hold

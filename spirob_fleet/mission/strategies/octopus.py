@@ -1,0 +1,255 @@
+"""The octopus-inspired grasp of the 2-cable SpiRob (the paper's Figure 3), as the `octopus_grasp` step.
+
+Phases and cable modes (hold = the holding cable, reach = the reaching cable):
+  packing:  hold force pack_tension_n, reach force KEEP_TAUT_N — until the holding cable settles;
+  reaching: hold force F1⁰ = −c1·p + c2·α + c0, reach speed −reach_speed (pulled in) — until the
+            reaching motor's |current| passes the contact threshold (CONFIRM_SAMPLES in a row);
+  wrapping: reach force (its tension at contact, unchanged), hold force ramped F1⁰ → 0 over
+            wrap_time_s, then relaxed — the arm climbs the object's surface;
+  grasping: reach speed −reach_speed until its tension reaches grasp_tension_n (pulls the object
+            towards the base), then transfer_length_m more, then reach force grasp_tension_n;
+  holding:  HOLD_CHECK_S of checking that the reaching cable keeps its tension and length.
+Success is decided from the cables; in simulation the step also records `grasp_held` from the scene
+(the arm's contact force on the object over the hold check, and where the object went).
+"""
+
+from __future__ import annotations
+
+import math
+from enum import StrEnum
+from typing import Any
+
+from spirob_fleet.cable.models import CableMode
+from spirob_fleet.errors import SpirobError
+from spirob_fleet.mission.behaviour import Behaviour, Status
+from spirob_fleet.mission.build import register_leaf
+from spirob_fleet.mission.context import MissionContext
+from spirob_fleet.mission.port import cable_command, cable_index
+from spirob_fleet.mission.strategies import octopus_rule as rule
+from spirob_fleet.mission.strategies.octopus_scene import SceneWatch
+
+DEFAULT_PACK_TENSION_N = 15.0
+"""Holding tension that packs the planar arm into its spiral (cable pulled ≈ 8 cm)."""
+KEEP_TAUT_N = 0.5
+"""Reaching cable's tension while packing: taut, without fighting the holding cable."""
+DEFAULT_REACH_SPEED_M_S = 0.02
+"""Constant pull of the reaching cable (the paper's speed mode)."""
+DEFAULT_GRASP_TENSION_N = 30.0
+"""Reaching-cable tension of a firm grasp."""
+DEFAULT_MAX_REACH_LENGTH_M = 0.13
+"""Reaching cable pulled (from the reach's start) with no contact before the step gives up; past it
+the unloaded arm curls back on itself and the no-contact current climbs steeply."""
+SETTLED_SPEED_M_S = 0.003
+"""Packing is done when the holding cable moves slower than this (after pack_time_s at most 2×)."""
+BLANKING_S = 0.15
+"""Contact is not looked for in the reach's first moments (the speed loop's start transient)."""
+CONFIRM_SAMPLES = 2
+"""Consecutive samples above the threshold that make a contact (one is sensor noise)."""
+MAX_GRASP_PULL_M = 0.15
+"""Reaching cable pulled while grasping without reaching the grasp tension: nothing is held."""
+HOLD_CHECK_S = 1.0
+"""How long the grasp is watched after it is made."""
+HOLD_DRIFT_M = 0.01
+"""The reaching cable may creep this much during the hold check (more: the object is slipping out)."""
+HOLD_TENSION_FRACTION = 0.8
+"""The reaching cable must keep this fraction of the grasp tension during the hold check."""
+
+
+class Phase(StrEnum):
+    """The grasp's phases, in order."""
+
+    PACKING = "packing"
+    REACHING = "reaching"
+    WRAPPING = "wrapping"
+    GRASPING = "grasping"
+    TRANSFER = "transfer"
+    HOLDING = "holding"
+
+
+class OctopusGraspBehaviour(Behaviour):
+    """Packing → Reaching → contact by current → Wrapping → Grasping → transfer → hold check."""
+
+    def start(self, ctx: MissionContext) -> None:
+        step = self.step
+        self.device = step.device
+        ctx.drive(self.device)
+        names = ctx.fleet.cable_names(self.device)
+        try:
+            self.hold = cable_index(names, step.hold_cable)
+            self.reach = cable_index(names, step.reach_cable)
+        except KeyError as exc:
+            raise rule.ConfigError(f"{self.device}: {exc.args[0]}", hint="name the cables of the device file") \
+                from None
+        if self.hold == self.reach:
+            raise rule.ConfigError(f"{self.device}: hold_cable and reach_cable are the same cable",
+                                   hint="a 2-cable grasp holds with one cable and reaches with the other")
+        calibration = rule.device_calibration(ctx, self.device)
+        self.threshold = rule.threshold(ctx, self.device, step.contact_current_a)
+        self.coeffs = rule.coefficients(step, calibration)
+        p, alpha, position = rule.target_polar(ctx, self.device, step.target)
+        self.f1_n = self.coeffs.f1_n(p, alpha)
+        self.contact_threshold_a = self.threshold.at(self.f1_n, 0.0)
+        self.pack_n = step.pack_tension_n or DEFAULT_PACK_TENSION_N
+        self.speed = step.reach_speed_m_s or DEFAULT_REACH_SPEED_M_S
+        self.grasp_n = step.grasp_tension_n or DEFAULT_GRASP_TENSION_N
+        self.max_reach = step.max_reach_length_m or DEFAULT_MAX_REACH_LENGTH_M
+        self.scene = SceneWatch.open(ctx, self.device, step.target, position)
+        self.measured.update(
+            target_p_m=p, target_alpha_rad=alpha, f1_n=self.f1_n, c0=self.coeffs.c0, c1=self.coeffs.c1,
+            c2=self.coeffs.c2, coefficients_from=self.coeffs.source,
+            contact_threshold_a=self.contact_threshold_a, threshold_from=self.threshold.source,
+            peak_tension_n={}, phases=[],
+        )
+        self.phase: Phase | None = None
+        self._above = 0
+        self._peak_current = 0.0
+        self._enter(ctx, Phase.PACKING)
+
+    # --- phases ----------------------------------------------------------------------------------
+    def _enter(self, ctx: MissionContext, phase: Phase) -> None:
+        now = ctx.now_s()
+        if self.phase is not None:
+            self.measured[f"{self.phase.value}_s"] = now - self.phase_started_s
+        self.phase = phase
+        self.phase_started_s = now
+        state = ctx.fleet.state(self.device)
+        self.phase_start_length_m = state.cables[self.reach].length_m
+        self.measured["phases"].append({"phase": phase.value, "t_s": now - self.started_s})
+        ctx.progress(f"{self.record.path} octopus_grasp: {phase.value}")
+        self._send(ctx)
+
+    def _send(self, ctx: MissionContext) -> None:
+        """The present phase's cable commands (also what `resume` sends again)."""
+        h, r, phase = self.hold, self.reach, self.phase
+        if phase is Phase.PACKING:
+            cmds = [cable_command(h, CableMode.FORCE, self.pack_n), cable_command(r, CableMode.FORCE, KEEP_TAUT_N)]
+        elif phase is Phase.REACHING:
+            cmds = [cable_command(h, CableMode.FORCE, self.f1_n), cable_command(r, CableMode.SPEED, -self.speed)]
+        elif phase is Phase.WRAPPING:
+            cmds = [cable_command(h, CableMode.FORCE, self._wrap_hold_n(ctx)),
+                    cable_command(r, CableMode.FORCE, self.wrap_reach_n)]
+        elif phase in (Phase.GRASPING, Phase.TRANSFER):
+            cmds = [cable_command(h, CableMode.RELAXED), cable_command(r, CableMode.SPEED, -self.speed)]
+        else:
+            cmds = [cable_command(h, CableMode.RELAXED), cable_command(r, CableMode.FORCE, self.grasp_n)]
+        ctx.fleet.set_cables(self.device, cmds)
+
+    def resume(self, ctx: MissionContext) -> None:
+        """After a pause: send the present phase's commands again."""
+        self._send(ctx)
+
+    def _wrap_hold_n(self, ctx: MissionContext) -> float:
+        k = min(1.0, (ctx.now_s() - self.phase_started_s) / self.step.wrap_time_s)
+        return self.f1_n * (1.0 - k)
+
+    # --- ticks -----------------------------------------------------------------------------------
+    def update(self, ctx: MissionContext) -> Status:
+        state = ctx.fleet.state(self.device)
+        if getattr(state, "fault", None):
+            return self.fail(f"{self.device} in fault during {self.phase}: {state.fault}")
+        hold, reach = state.cables[self.hold], state.cables[self.reach]
+        peaks = self.measured["peak_tension_n"]
+        for name, c in (("hold", hold), ("reach", reach)):
+            peaks[name] = max(peaks.get(name, 0.0), float(c.tension_n))
+        in_phase_s = ctx.now_s() - self.phase_started_s
+        pulled_m = self.phase_start_length_m - reach.length_m
+        self.scene.sample(ctx, self.phase)
+        handler = getattr(self, f"_tick_{self.phase.value}")
+        return handler(ctx, hold, reach, in_phase_s, pulled_m)
+
+    def _tick_packing(self, ctx, hold, reach, in_phase_s, pulled_m) -> Status:
+        settled = abs(hold.speed_m_s) < SETTLED_SPEED_M_S
+        if (in_phase_s >= self.step.pack_time_s and settled) or in_phase_s >= 2 * self.step.pack_time_s:
+            self.measured.update(packed_settled=settled, packed_hold_length_m=hold.length_m)
+            self._enter(ctx, Phase.REACHING)
+        return Status.RUNNING
+
+    def _tick_reaching(self, ctx, hold, reach, in_phase_s, pulled_m) -> Status:
+        current = abs(reach.motor_current_a)
+        limit_a = self.threshold.at(self.f1_n, pulled_m)
+        if in_phase_s >= BLANKING_S:
+            self._peak_current = max(self._peak_current, current)
+            self._above = self._above + 1 if current > limit_a else 0
+        if self._above >= CONFIRM_SAMPLES:
+            self.measured.update(
+                contact_current_a=current, contact_threshold_at_contact_a=limit_a, contact_time_s=ctx.now_s() - self.started_s,
+                contact_reach_length_m=pulled_m, contact_reach_tension_n=reach.tension_n,
+                reach_peak_current_before_contact_a=self._peak_current,
+            )
+            self.wrap_reach_n = max(KEEP_TAUT_N, float(reach.tension_n))
+            self._enter(ctx, Phase.WRAPPING)
+            return Status.RUNNING
+        if pulled_m > self.max_reach:
+            return self.fail(
+                f"no contact after pulling the reaching cable {pulled_m * 100:.1f} cm (max_reach_length_m): "
+                f"its current peaked at {self._peak_current:.3f} A, never over the threshold "
+                f"(at the end {limit_a:.3f} A) — the object is out of reach, or F1⁰ = {self.f1_n:.1f} N "
+                "sends the arm past it", reach_peak_current_a=self._peak_current, reach_length_m=pulled_m,
+                **self.scene.touch(self.started_s),
+            )
+        return Status.RUNNING
+
+    def _tick_wrapping(self, ctx, hold, reach, in_phase_s, pulled_m) -> Status:
+        if in_phase_s >= self.step.wrap_time_s:
+            self.measured["wrap_reach_length_m"] = pulled_m
+            self._enter(ctx, Phase.GRASPING)
+        else:
+            ctx.fleet.set_cables(self.device, [cable_command(self.hold, CableMode.FORCE, self._wrap_hold_n(ctx))])
+        return Status.RUNNING
+
+    def _tick_grasping(self, ctx, hold, reach, in_phase_s, pulled_m) -> Status:
+        if reach.tension_n >= self.grasp_n:
+            self.measured.update(grasp_time_s=ctx.now_s() - self.started_s, grasp_pull_m=pulled_m,
+                                 grasp_reach_length_m=reach.length_m)
+            self._enter(ctx, Phase.TRANSFER if self.step.transfer_length_m > 0 else Phase.HOLDING)
+            return Status.RUNNING
+        if pulled_m > MAX_GRASP_PULL_M:
+            return self.fail(
+                f"pulled the reaching cable {pulled_m * 100:.1f} cm without reaching the grasp tension "
+                f"{self.grasp_n:g} N (at {reach.tension_n:.1f} N): nothing is in the grasp",
+                grasp_pull_m=pulled_m,
+            )
+        return Status.RUNNING
+
+    def _tick_transfer(self, ctx, hold, reach, in_phase_s, pulled_m) -> Status:
+        if pulled_m >= self.step.transfer_length_m or reach.tension_n > 1.5 * self.grasp_n:
+            self.measured["transfer_pull_m"] = pulled_m
+            self._enter(ctx, Phase.HOLDING)
+        return Status.RUNNING
+
+    def _tick_holding(self, ctx, hold, reach, in_phase_s, pulled_m) -> Status:
+        if in_phase_s < 0.2:  # the force loop takes over from the speed loop
+            self._hold_tensions: list[float] = []
+            self._hold_start_m = reach.length_m
+            return Status.RUNNING
+        self._hold_tensions.append(float(reach.tension_n))
+        if in_phase_s < HOLD_CHECK_S:
+            return Status.RUNNING
+        drift = abs(reach.length_m - self._hold_start_m)
+        mean_n = sum(self._hold_tensions) / len(self._hold_tensions)
+        self.measured.update(hold_drift_m=drift, hold_mean_tension_n=mean_n,
+                             hold_s=ctx.now_s() - self.phase_started_s, total_s=self.elapsed_s(ctx))
+        self.measured.update(self.scene.outcome(ctx, self.started_s))
+        if mean_n < HOLD_TENSION_FRACTION * self.grasp_n:
+            return self.fail(f"grasp lost: reaching-cable tension {mean_n:.1f} N under "
+                             f"{HOLD_TENSION_FRACTION:.0%} of {self.grasp_n:g} N")
+        if drift > HOLD_DRIFT_M:
+            return self.fail(f"grasp slipping: the reaching cable crept {drift * 1000:.0f} mm in "
+                             f"{HOLD_CHECK_S:g} s at {mean_n:.1f} N")
+        held = self.measured.get("grasp_held")
+        extra = "" if held is None else f"; scene: {'held' if held else 'NOT held'}"
+        return self.succeed(f"grasped at {mean_n:.1f} N, drift {drift * 1000:.1f} mm{extra}")
+
+    def stop(self, ctx: MissionContext) -> None:
+        if self.phase is not None and f"{self.phase.value}_s" not in self.measured:
+            self.measured[f"{self.phase.value}_s"] = ctx.now_s() - self.phase_started_s
+        self.measured["final_phase"] = self.phase.value if self.phase else None
+
+
+def _finite(value: Any) -> bool:
+    return isinstance(value, int | float) and math.isfinite(value)
+
+
+register_leaf("octopus_grasp", OctopusGraspBehaviour)
+
+__all__ = ["OctopusGraspBehaviour", "Phase", "SpirobError"]

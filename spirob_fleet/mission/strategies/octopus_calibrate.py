@@ -1,0 +1,145 @@
+"""The `calibrate_contact` step: reach with nothing to touch, set the contact-current threshold.
+
+Each run relaxes the arm (RELAX_S), packs it, and reaches as the octopus grasp does (holding cable
+in force mode at F1⁰, reaching cable pulled at constant speed) until the reaching cable has been
+pulled the grasp's max reach length, recording the largest |current| of the reaching motor (after
+the same start blanking as the grasp). Run k holds F1⁰ = the target's F1⁰ + an offset spread
+evenly over ±F1_SPREAD_N, so that the threshold covers the holding tensions grasps will use.
+Threshold = margin × the largest no-contact current (one F1⁰), or margin × a line through the
+largest currents in F1⁰ (several), shifted up to cover every run. The threshold goes into
+ctx.variables (for later steps of the same mission) and the device's calibration store.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from spirob_fleet.cable.models import CableMode
+from spirob_fleet.errors import ConfigError
+from spirob_fleet.mission.behaviour import Behaviour, Status
+from spirob_fleet.mission.build import register_leaf
+from spirob_fleet.mission.calibration import store_of
+from spirob_fleet.mission.context import MissionContext
+from spirob_fleet.mission.port import cable_command, cable_index
+from spirob_fleet.mission.strategies import octopus as grasp
+from spirob_fleet.mission.strategies import octopus_rule as rule
+
+RELAX_S = 1.0
+"""Both cables relaxed before each run: the arm uncurls to its rest shape, so every run starts alike."""
+PACK_S = 1.5
+"""Packing time of each run (the grasp's default pack_time_s)."""
+F1_SPREAD_N = 4.0
+"""Runs spread their holding tension over the target's F1⁰ ± this."""
+
+
+class CalibrateContactBehaviour(Behaviour):
+    """Repeated contact-free reaches → the contact-current threshold of a device."""
+
+    def start(self, ctx: MissionContext) -> None:
+        step = self.step
+        self.device = step.device
+        ctx.drive(self.device)
+        names = ctx.fleet.cable_names(self.device)
+        try:
+            self.hold = cable_index(names, step.hold_cable)
+            self.reach = cable_index(names, step.reach_cable)
+        except KeyError as exc:
+            raise ConfigError(f"{self.device}: {exc.args[0]}", hint="name the cables of the device file") from None
+        if self.hold == self.reach:
+            raise ConfigError(f"{self.device}: hold_cable and reach_cable are the same cable",
+                              hint="a 2-cable arm holds with one cable and reaches with the other")
+        coeffs = rule.coefficients(step, rule.device_calibration(ctx, self.device))
+        p, alpha, _ = rule.target_polar(ctx, self.device, step.target)
+        centre = coeffs.f1_n(p, alpha)
+        if step.runs == 1:
+            self.f1s = [centre]
+        else:
+            self.f1s = [max(rule.F1_MIN_N, centre - F1_SPREAD_N + 2 * F1_SPREAD_N * k / (step.runs - 1))
+                        for k in range(step.runs)]
+        self.peaks: list[float] = []
+        self.profiles: list[list[float]] = []
+        self.run = 0
+        self.measured.update(runs=step.runs, margin=step.margin, f1_n=self.f1s, peak_current_a=self.peaks,
+                             max_reach_length_m=grasp.DEFAULT_MAX_REACH_LENGTH_M)
+        self._begin(ctx, "relax")
+
+    def _begin(self, ctx: MissionContext, phase: str) -> None:
+        self.phase = phase
+        self.phase_started_s = ctx.now_s()
+        self.start_length_m = ctx.fleet.state(self.device).cables[self.reach].length_m
+        self._peak = 0.0
+        self._samples: tuple[list[float], list[float]] = ([], [])
+        self._send(ctx)
+
+    def _send(self, ctx: MissionContext) -> None:
+        h, r = self.hold, self.reach
+        if self.phase == "relax":
+            cmds = [cable_command(h, CableMode.RELAXED), cable_command(r, CableMode.RELAXED)]
+        elif self.phase == "packing":
+            cmds = [cable_command(h, CableMode.FORCE, grasp.DEFAULT_PACK_TENSION_N),
+                    cable_command(r, CableMode.FORCE, grasp.KEEP_TAUT_N)]
+        else:
+            cmds = [cable_command(h, CableMode.FORCE, self.f1s[self.run]),
+                    cable_command(r, CableMode.SPEED, -grasp.DEFAULT_REACH_SPEED_M_S)]
+        ctx.fleet.set_cables(self.device, cmds)
+
+    def resume(self, ctx: MissionContext) -> None:
+        """After a pause: send the present phase's commands again."""
+        self._send(ctx)
+
+    def update(self, ctx: MissionContext) -> Status:
+        state = ctx.fleet.state(self.device)
+        if getattr(state, "fault", None):
+            return self.fail(f"{self.device} in fault while calibrating: {state.fault}")
+        reach = state.cables[self.reach]
+        in_phase_s = ctx.now_s() - self.phase_started_s
+        if self.phase == "relax":
+            if in_phase_s >= RELAX_S:
+                self._begin(ctx, "packing")
+        elif self.phase == "packing":
+            if in_phase_s >= PACK_S:
+                self._begin(ctx, "reaching")
+        else:
+            pulled_m = self.start_length_m - reach.length_m
+            if in_phase_s >= grasp.BLANKING_S:
+                self._peak = max(self._peak, abs(reach.motor_current_a))
+                self._samples[0].append(pulled_m)
+                self._samples[1].append(abs(reach.motor_current_a))
+            if pulled_m >= grasp.DEFAULT_MAX_REACH_LENGTH_M:
+                self.peaks.append(self._peak)
+                self.profiles.append(rule.profile_bins(*self._samples, grasp.DEFAULT_MAX_REACH_LENGTH_M))
+                ctx.progress(f"{self.record.path} calibrate_contact: run {self.run + 1}/{self.step.runs} "
+                             f"F1⁰ = {self.f1s[self.run]:.1f} N, largest current {self._peak:.3f} A")
+                self.run += 1
+                if self.run >= self.step.runs:
+                    return self._finish(ctx)
+                self._begin(ctx, "relax")
+        return Status.RUNNING
+
+    def _finish(self, ctx: MissionContext) -> Status:
+        found = rule.fit_threshold_line(self.f1s, self.peaks, self.step.margin, self.profiles)
+        ctx.variables[rule.VARIABLE_PREFIX + self.device] = found
+        values: dict[str, Any] = {
+            **found.to_calibration(),
+            "contact_runs_f1_n": self.f1s,
+            "contact_runs_peak_current_a": self.peaks,
+            "contact_max_reach_length_m": grasp.DEFAULT_MAX_REACH_LENGTH_M,
+            "contact_reach_speed_m_s": grasp.DEFAULT_REACH_SPEED_M_S,
+            "contact_calibrated_wall_s": time.time(),
+        }
+        store = store_of(ctx.calibration)
+        store.update(self.device, values)
+        ctx.fleet.set_cables(self.device, [cable_command(self.hold, CableMode.RELAXED),
+                                           cable_command(self.reach, CableMode.RELAXED)])
+        return self.succeed(
+            f"threshold {found.current_a:.3f} A at F1⁰ = {found.reference_f1_n:.1f} N "
+            f"(+{found.slope_a_per_n * 1000:.1f} mA/N), largest no-contact current {max(self.peaks):.3f} A; "
+            f"stored in {store.path(self.device)}",
+            threshold_a=found.current_a, threshold_slope_a_per_n=found.slope_a_per_n,
+            threshold_reference_f1_n=found.reference_f1_n, largest_current_a=max(self.peaks),
+            calibration_file=str(store.path(self.device)),
+        )
+
+
+register_leaf("calibrate_contact", CalibrateContactBehaviour)

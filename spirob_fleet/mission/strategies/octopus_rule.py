@@ -1,0 +1,223 @@
+"""The octopus grasp's numbers: the F1⁰ rule, its coefficients, the contact threshold, the polar target.
+
+F1⁰ = −c1·p + c2·α + c0 (the paper's rule; p in m, α in rad, F1⁰ in N) is the holding cable's
+tension while the reaching cable uncurls the arm: it sets how tightly the arm stays curled, and so
+where it reaches. (p, α) is the object's polar position in the arm's frame (the table frame of the
+planar arm: base at the origin, the arm along +x; α = atan2(y, x)).
+
+The contact threshold on the reaching motor's current is `margin × the largest no-contact current`
+(the paper's). In our simulation the no-contact current grows with the holding tension (the
+reaching cable balances the holding cable's moment), so a calibration over several F1⁰ also stores
+a line, threshold(F1⁰) = margin × (a + b·F1⁰); a calibration at one F1⁰ gives the paper's single
+threshold (b = 0).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from spirob_fleet.errors import ConfigError
+from spirob_fleet.mission.calibration import CalibrationStore
+from spirob_fleet.mission.context import MissionContext, polar_in_arm_plane
+
+PAPER_COEFFS = (14.0, 13.0, 5.0)
+"""The paper's (c0, c1, c2) for its own robot (determined experimentally)."""
+
+SIM_FIG3_COEFFS = (5.8, -3.4, 13.7)
+"""(c0, c1, c2) fitted for the simulated fig3_planar arm (devices/planar_arm.yaml) by
+`benchmarks/grasp_success.py --fit --objects cylinder:0.05` over p = 0.26–0.38 m, α = 5–25°
+(least squares through the middle of each position's successful F1⁰ range; 7 graspable
+positions); used when neither the step nor the device's calibration gives coefficients. c1 comes
+out slightly negative here (the paper's is +13): in this model the reach barely depends on p."""
+
+F1_MIN_N = 2.0
+"""The holding tension never goes below this while reaching (a slack holding cable lets the arm
+fling out uncontrolled)."""
+
+VARIABLE_PREFIX = "contact_current_a/"
+"""ctx.variables key prefix of a device's contact threshold (set by calibrate_contact)."""
+
+
+class ThresholdMissing(ConfigError):
+    """No contact-current threshold for a device: not in the step, the run's variables or its calibration."""
+
+
+@dataclass(frozen=True, slots=True)
+class Coefficients:
+    """c0 (N), c1 (N/m), c2 (N/rad) of the F1⁰ rule, and where they came from."""
+
+    c0: float
+    c1: float
+    c2: float
+    source: str
+
+    def f1_n(self, p_m: float, alpha_rad: float) -> float:
+        """F1⁰ = −c1·p + c2·α + c0, kept at or above F1_MIN_N."""
+        return max(F1_MIN_N, -self.c1 * p_m + self.c2 * alpha_rad + self.c0)
+
+
+@dataclass(frozen=True, slots=True)
+class Threshold:
+    """Contact threshold on |motor current| (A) and where it came from.
+
+    Without a profile: current_a + slope·(F1⁰ − reference) (the paper's single threshold when the
+    slope is 0). With a profile (calibration runs at several F1⁰, current binned by reaching-cable
+    pull): margin × the largest no-contact current at that pull, interpolated in F1⁰ (extrapolated
+    linearly outside the calibrated F1⁰), plus PROFILE_FLOOR_A.
+    """
+
+    current_a: float
+    slope_a_per_n: float
+    reference_f1_n: float
+    source: str
+    margin: float = 1.0
+    profile_reach_m: tuple[float, ...] = ()
+    profile_f1_n: tuple[float, ...] = ()
+    profile_current_a: tuple[tuple[float, ...], ...] = ()
+
+    def at(self, f1_n: float, reach_m: float | None = None) -> float:
+        """The threshold for a reach that holds F1⁰ = f1_n, `reach_m` into its pull."""
+        if not self.profile_reach_m or reach_m is None:
+            return self.current_a + self.slope_a_per_n * (f1_n - self.reference_f1_n)
+        grid = np.asarray(self.profile_reach_m)
+        rows = np.asarray(self.profile_current_a)  # one row per calibrated F1⁰
+        f1s = np.asarray(self.profile_f1_n)
+        at_reach = np.array([np.interp(reach_m, grid, row) for row in rows])
+        if len(f1s) == 1:
+            base = float(at_reach[0])
+        else:
+            order = np.argsort(f1s)
+            f1s, at_reach = f1s[order], at_reach[order]
+            k = int(np.clip(np.searchsorted(f1s, f1_n) - 1, 0, len(f1s) - 2))
+            w = (f1_n - f1s[k]) / (f1s[k + 1] - f1s[k])
+            base = float(at_reach[k] + w * (at_reach[k + 1] - at_reach[k]))
+        return self.margin * base + PROFILE_FLOOR_A
+
+    def to_calibration(self) -> dict[str, Any]:
+        """The calibration-store form."""
+        return {"contact_current_a": self.current_a, "contact_current_slope_a_per_n": self.slope_a_per_n,
+                "contact_reference_f1_n": self.reference_f1_n, "contact_margin": self.margin,
+                "contact_profile_reach_m": list(self.profile_reach_m),
+                "contact_profile_f1_n": list(self.profile_f1_n),
+                "contact_profile_current_a": [list(r) for r in self.profile_current_a]}
+
+    @classmethod
+    def from_calibration(cls, cal: dict[str, Any], source: str = "calibration") -> Threshold:
+        """From the calibration-store form."""
+        return cls(float(cal["contact_current_a"]), float(cal.get("contact_current_slope_a_per_n", 0.0)),
+                   float(cal.get("contact_reference_f1_n", 0.0)), source, float(cal.get("contact_margin", 1.0)),
+                   tuple(cal.get("contact_profile_reach_m", ())), tuple(cal.get("contact_profile_f1_n", ())),
+                   tuple(tuple(r) for r in cal.get("contact_profile_current_a", ())))
+
+
+PROFILE_BIN_M = 0.005
+"""Calibration profiles bin the no-contact current by reaching-cable pull in steps of this."""
+PROFILE_FLOOR_A = 0.02
+"""Added to a profile threshold: well above the current sensor's noise (≈ 2 mA in simulation)."""
+
+
+def profile_bins(pulls_m: Sequence[float], currents_a: Sequence[float], max_reach_m: float) -> list[float]:
+    """The largest |current| in each PROFILE_BIN_M bin of pull (and its neighbours, for timing jitter)."""
+    n = int(math.ceil(max_reach_m / PROFILE_BIN_M)) + 1
+    peak = np.zeros(n)
+    for pull, cur in zip(pulls_m, currents_a, strict=True):
+        k = int(np.clip(round(pull / PROFILE_BIN_M), 0, n - 1))
+        peak[k] = max(peak[k], abs(cur))
+    widened = np.maximum(peak, np.maximum(np.roll(peak, 1), np.roll(peak, -1)))
+    widened[0], widened[-1] = max(peak[0], peak[1]), max(peak[-1], peak[-2])
+    return widened.tolist()
+
+
+def coefficients(step: Any, calibration: dict[str, Any]) -> Coefficients:
+    """c0..c2: the step's, else the device's calibration, else the fitted sim defaults (each one on its own)."""
+    defaults = dict(zip(("c0", "c1", "c2"), SIM_FIG3_COEFFS, strict=True))
+    values, sources = {}, set()
+    for key in ("c0", "c1", "c2"):
+        if getattr(step, key, None) is not None:
+            values[key], src = float(getattr(step, key)), "step"
+        elif isinstance(calibration.get(key), int | float):
+            values[key], src = float(calibration[key]), "calibration"
+        else:
+            values[key], src = defaults[key], "default"
+        sources.add(src)
+    return Coefficients(values["c0"], values["c1"], values["c2"], "+".join(sorted(sources)))
+
+
+def device_calibration(ctx: MissionContext, device: str) -> dict[str, Any]:
+    """The device's calibration: from ctx.calibration, else (if that has none) the default store."""
+    found = ctx.calibration(device)
+    if found or _is_store(ctx.calibration):
+        return found
+    return CalibrationStore().get(device)
+
+
+def _is_store(calibration: Any) -> bool:
+    return isinstance(calibration, CalibrationStore) or isinstance(getattr(calibration, "__self__", None),
+                                                                    CalibrationStore)
+
+
+def threshold(ctx: MissionContext, device: str, step_value: float | None) -> Threshold:
+    """The contact threshold: the step's, else ctx.variables, else the calibration; else ThresholdMissing."""
+    if step_value is not None:
+        return Threshold(float(step_value), 0.0, 0.0, "step")
+    var = ctx.variables.get(VARIABLE_PREFIX + device)
+    if isinstance(var, Threshold):
+        return var
+    if isinstance(var, int | float):
+        return Threshold(float(var), 0.0, 0.0, "variables")
+    cal = device_calibration(ctx, device)
+    value = cal.get("contact_current_a")
+    if isinstance(value, int | float) and value > 0:
+        return Threshold.from_calibration(cal)
+    raise ThresholdMissing(
+        f"{device}: no contact-current threshold (not in the step, not in this run's variables, "
+        "not in the device's calibration)",
+        hint="calibrate first: `spirob-fleet mission run missions/calibrate_contact.yaml`, "
+        "or give the step `contact_current_a`",
+    )
+
+
+def target_polar(ctx: MissionContext, device: str, target: Any) -> tuple[float, float, tuple | None]:
+    """(p, α) of the target in the arm's frame, and its position (x, y, z) if it has one."""
+    if target.p_m is not None:
+        p, a = float(target.p_m), float(target.alpha_rad)
+        return p, a, (p * math.cos(a), p * math.sin(a), 0.0)
+    position = target.position_m if target.position_m is not None else ctx.object_position(device, target.object)
+    p, a = polar_in_arm_plane(position)
+    return p, a, tuple(float(v) for v in position)
+
+
+def fit_threshold_line(f1_n: Sequence[float], peak_current_a: Sequence[float], margin: float,
+                       profiles: Sequence[Sequence[float]] = ()) -> Threshold:
+    """Threshold from calibration reaches: margin × the largest current, or margin × a line in F1⁰;
+    with each run's binned current `profiles`, also the profile threshold (see Threshold)."""
+    f1 = np.asarray(f1_n, float)
+    peak = np.asarray(peak_current_a, float)
+    extra: dict[str, Any] = {}
+    if profiles:
+        extra = {"profile_reach_m": tuple(PROFILE_BIN_M * k for k in range(len(profiles[0]))),
+                 "profile_f1_n": tuple(float(v) for v in f1), "profile_current_a": tuple(tuple(r) for r in profiles)}
+    if len(set(np.round(f1, 6))) < 2:
+        return Threshold(margin * float(peak.max()), 0.0, float(f1.mean()), "calibration", margin, **extra)
+    slope, intercept = np.polyfit(f1, peak, 1)
+    # shift the line up so that it covers every run (the largest no-contact current at each F1⁰)
+    intercept += float(np.max(peak - (intercept + slope * f1)))
+    ref = float(f1.mean())
+    return Threshold(margin * float(intercept + slope * ref), margin * float(slope), ref, "calibration", margin,
+                     **extra)
+
+
+def fit_coefficients(samples: Sequence[tuple[float, float, float]]) -> tuple[float, float, float]:
+    """Least-squares (c0, c1, c2) of F1⁰ = −c1·p + c2·α + c0 through (p_m, alpha_rad, f1_n) samples."""
+    if len(samples) < 3:
+        raise ConfigError(f"fitting c0..c2 needs at least 3 samples, got {len(samples)}",
+                          hint="grasp at more positions")
+    a = np.array([[1.0, -p, alpha] for p, alpha, _ in samples])
+    b = np.array([f for _, _, f in samples])
+    (c0, c1, c2), *_ = np.linalg.lstsq(a, b, rcond=None)
+    return float(c0), float(c1), float(c2)
