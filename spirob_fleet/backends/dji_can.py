@@ -48,6 +48,8 @@ from spirob_fleet.errors import ConfigError, DeviceFault
 from spirob_fleet.motors import ENCODER_TICKS, MotorSpec
 
 TWO_PI = 2.0 * math.pi
+COOL_MARGIN_C = 5.0
+"""A motor faulted for heat can be reset once this much below its limit."""
 
 
 class DjiCanOptions(BaseModel):
@@ -63,6 +65,7 @@ class DjiCanOptions(BaseModel):
     startup_timeout_s: float = Field(1.0, gt=0, le=30, description="wait for every motor's first frame")
     speed_bandwidth_hz: float = Field(15.0, gt=0, le=100)
     position_bandwidth_hz: float = Field(3.0, gt=0, le=30)
+    max_temp_c: float = Field(80.0, gt=0, le=150, description="a GM6020 hotter than this → fault")
     emulate: bool = Field(False, description="run our motor emulator on the virtual bus: demos, no hardware")
     emulator_seed: int = 0
 
@@ -165,7 +168,7 @@ class DjiCanGroup(CableGroupBase):
         self._by_feedback = {m.feedback_id: m for m in self._motors}
         self._lock = threading.Lock()
         self._stop = threading.Event()
-        self._silent: str | None = None  # set by the thread; turned into a fault by poll
+        self._problem: str | None = None  # silence or heat, seen by the thread; poll makes it a fault
         self._send_error: str | None = None  # set by the thread, consumed by poll
         self._send_error_s = -math.inf
         self._last_stamp_s = 0.0  # the latest frame's timestamp (the interface's clock: kernel rx time)
@@ -191,7 +194,7 @@ class DjiCanGroup(CableGroupBase):
             motor.mode, motor.setpoint = mode, setpoint
 
     def _advance(self, now_s: float) -> None:
-        reason, self._send_error = self._silent or self._send_error, None
+        reason, self._send_error = self._problem or self._send_error, None
         if reason is not None and self._lifecycle is not Lifecycle.FAULT:
             self._fail(reason)
 
@@ -208,12 +211,17 @@ class DjiCanGroup(CableGroupBase):
         with self._lock:
             silent = [m for m in self._motors
                       if m.last_rx_s is None or now - m.last_rx_s > self._options.feedback_timeout_s]
+            hot = [m for m in self._motors if m.temp_c > self._options.max_temp_c - COOL_MARGIN_C]
             send_failing = now - self._send_error_s <= self._options.feedback_timeout_s
-            if not silent and not send_failing:
-                self._silent = None
+            if not silent and not hot and not send_failing:
+                self._problem = None
                 return
-        why = ("CAN sends still failing" if send_failing else
-               "still silent: " + ", ".join(self._describe(m) for m in silent))
+        if silent:
+            why = "still silent: " + ", ".join(self._describe(m) for m in silent)
+        elif hot:
+            why = "still hot: " + ", ".join(f"{self._describe(m)} at {m.temp_c:.0f} °C" for m in hot)
+        else:
+            why = "CAN sends still failing"
         raise DeviceFault(f"{self._info.device}: {why}", device=self._info.device,
                           hint="check the motor's power and CAN wiring (CANH/CANL, 120 Ω termination)")
 
@@ -287,11 +295,15 @@ class DjiCanGroup(CableGroupBase):
                 frames.setdefault(m.frame_id, {})
                 silent = m.last_rx_s is None or now - m.last_rx_s > self._options.feedback_timeout_s
                 if silent:
-                    if self._silent is None and now - self._started_s > self._options.feedback_timeout_s:
+                    if self._problem is None and now - self._started_s > self._options.feedback_timeout_s:
                         gap_ms = (now - (m.last_rx_s or self._started_s)) * 1000
-                        self._silent = f"{self._describe(m)} silent for {gap_ms:.0f} ms"
+                        self._problem = f"{self._describe(m)} silent for {gap_ms:.0f} ms"
                         self._safe_locked()
                     continue  # no current for a motor we cannot see
+                if m.temp_c > self._options.max_temp_c and self._problem is None:
+                    limit = self._options.max_temp_c
+                    self._problem = f"{self._describe(m)} at {m.temp_c:.0f} °C (limit {limit:g} °C)"
+                    self._safe_locked()
                 if m.mode is CableMode.POSITION and not math.isfinite(m.setpoint):
                     m.setpoint = m.length_m()  # held before it was ever heard: hold where it turns up
                 force_n = m.loop.step(m.mode, m.setpoint, m.length_m(), m.speed_m_s(), dt_s)

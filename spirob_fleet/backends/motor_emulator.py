@@ -136,6 +136,11 @@ class MotorEmulator:
         with self._lock:
             self._motors[key].resistance_n = max(0.0, extra_tension_n)
 
+    def set_temperature(self, key: MotorKey, temp_c: float) -> None:
+        """Heat (or cool) one motor's windings at once; it then relaxes toward 30 °C as it would."""
+        with self._lock:
+            self._motors[key].temp_c = temp_c
+
     def motor(self, key: MotorKey) -> EmulatedMotor:
         """The true state of one motor (what the backend should estimate)."""
         with self._lock:

@@ -146,6 +146,7 @@ class PenSerialGroup(CableGroupBase):
         self._speeds_m_s = [math.nan] * n
         self._history: deque[tuple[float, tuple[float, ...]]] = deque(maxlen=6)
         self._buffer = b""
+        self._synced = False
         self._last_good_s: float | None = None
         self._last_line = b""
         self._bad_in_row = 0
@@ -169,6 +170,9 @@ class PenSerialGroup(CableGroupBase):
             self._fail(f"serial port {self._port_name} lost: {exc}")
             return
         self._buffer += chunk
+        if not self._synced:  # the port opened mid-line: start at the first full line
+            _, newline, rest = self._buffer.partition(b"\n")
+            self._buffer, self._synced = (rest, True) if newline else (b"", False)
         *lines, self._buffer = self._buffer.split(b"\n")
         if len(self._buffer) > MAX_LINE_BYTES:
             lines.append(self._buffer)

@@ -274,3 +274,22 @@ def test_a_motor_absent_at_start_up_is_a_fault_until_it_answers() -> None:
         group.reset_fault()
         group.activate()
         assert run(group, 0.1).lifecycle is Lifecycle.ACTIVE
+
+
+def test_an_overheated_gm6020_faults_until_it_cools() -> None:
+    cfg = config([cable("left", "GM6020", 1), cable("right", "GM6020", 2)], max_temp_c=70.0)
+    with rig(cfg) as (group, emu):
+        group.activate()
+        assert run(group, 0.1).lifecycle is Lifecycle.ACTIVE
+        emu.set_temperature(("GM6020", 2), 72.0)
+        state = run(group, 0.1)
+        assert state.lifecycle is Lifecycle.FAULT
+        assert "motor right (GM6020 id 2, feedback 0x206) at 72 °C (limit 70 °C)" in state.fault
+        emu.set_temperature(("GM6020", 2), 68.0)  # below the limit, not yet 5 °C below
+        run(group, 0.05)
+        with pytest.raises(DeviceFault, match="still hot: motor right"):
+            group.reset_fault()
+        emu.set_temperature(("GM6020", 2), 50.0)
+        run(group, 0.05)
+        group.reset_fault()
+        assert group.lifecycle is Lifecycle.INACTIVE

@@ -175,6 +175,7 @@ def test_lost_lines_and_a_wrapping_device_clock() -> None:
         group = pen_serial.create(pen_config(emulator.port))
         try:
             group.poll(0.0)
+            emulator.write_raw(b"3.25 1.00*4A\n")  # the tail of a line sent before the port was opened
             lines = [Sample(65534, 0xFFFFFFFF - 15, (0.0, 0.0)), Sample(65535, 0xFFFFFFFF - 5, (0.0, 0.0)),
                      Sample(2, 24, (0.0, 0.0))]  # seq wraps and skips 0 and 1; t_ms wraps
             stamps = []
@@ -183,6 +184,7 @@ def test_lost_lines_and_a_wrapping_device_clock() -> None:
                 time.sleep(0.02)
                 stamps.append(group.poll(0.01 * len(stamps)).stamp_s)
             assert group.lost_lines == 2
+            assert group.bad_lines == 0  # the fragment was skipped, not taken for garbage
             assert stamps[0] < stamps[1] < stamps[2]
             assert stamps[2] - stamps[1] == pytest.approx(0.030)
         finally:
