@@ -33,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     sim = dsub.add_parser("sim", help="run the built-in MAVLink vehicle (an ArduPilot copter) in real time")
     _device_arg(sim)
     sim.add_argument("--listen", help="udpin:HOST:PORT (a GCS connects) or udpout:HOST:PORT (like SITL)")
+    sim.add_argument("--autopilot", choices=("ardupilot", "px4"), help="which flight stack to imitate")
     sim.add_argument("--prearm-delay", type=float, dest="prearm_delay_s", help="seconds of failing pre-arm")
     sim.add_argument("--time-scale", type=float, dest="time_scale", help="simulated seconds per wall second")
     sim.add_argument("--rate", type=float, dest="rate_hz", help="physics steps per simulated second (>= 200)")
@@ -123,6 +124,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     settings = _settings(args)
     base = settings.sim if settings is not None and settings.sim is not None else SimOptions()
     names = (
+        "autopilot",
         "listen",
         "prearm_delay_s",
         "time_scale",

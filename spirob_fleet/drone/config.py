@@ -114,6 +114,7 @@ class LinkOptions(_Frozen):
 class SimOptions(_Frozen):
     """The built-in vehicle simulator (`spirob-fleet drone sim`)."""
 
+    autopilot: Literal["ardupilot", "px4"] = Field("ardupilot", description="which flight stack it imitates")
     listen: str = Field("udpin:127.0.0.1:14560", pattern=r"^udp(in|out)?:[^:]+:\d+$")
     prearm_delay_s: float = Field(
         2.0, ge=0, le=120, description="pre-arm checks fail for this long after boot"

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from spirob_fleet.drone.config import SimOptions
 from spirob_fleet.drone.dynamics import AirframeParams, Multirotor
 from spirob_fleet.drone.sim_autopilot import MODE, AutopilotParams, Result, SimAutopilot
+from spirob_fleet.drone.sim_px4 import Px4Personality
 from spirob_fleet.drone.sim_transport import SimTransport, mavlink
 
 EARTH_RADIUS_M = 6_378_137.0
@@ -73,6 +74,7 @@ class VehicleSim:
                 gcs_failsafe_action=options.gcs_failsafe_action,
             ),
         )
+        self.px4 = Px4Personality(self.autopilot) if options.autopilot == "px4" else None
         self.transport = SimTransport(options.listen, signing_key)
         self.mav = self.transport.mav
         self.dt_s = 1.0 / options.rate_hz
@@ -127,6 +129,8 @@ class VehicleSim:
         for msg in self.transport.receive():
             self.handle(msg)
         self.autopilot.step(self.dt_s)
+        if self.px4 is not None:
+            self.px4.step()
         self.stats.steps += 1
         self._flush_texts()
         self._send_due()
@@ -161,9 +165,11 @@ class VehicleSim:
         if msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
             base = 1 | 8 | 16 | (128 if ap.armed else 0)
             status = 5 if ap.gcs_failsafe else (4 if ap.armed else 3)
-            self.mav.heartbeat_send(
-                mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, base, ap.mode, status
-            )
+            if self.px4 is None:
+                autopilot_id, custom = mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, ap.mode
+            else:
+                autopilot_id, custom = self.px4.autopilot_id, self.px4.custom_mode()
+            self.mav.heartbeat_send(mavlink.MAV_TYPE_QUADROTOR, autopilot_id, base, custom, status)
         elif msg_id == mavlink.MAVLINK_MSG_ID_SYS_STATUS:
             health = SENSORS | PREARM_BIT if ap.prearm_ok() else (SENSORS | PREARM_BIT) & ~NOT_HEALTHY_AT_BOOT
             self.mav.sys_status_send(
@@ -241,7 +247,12 @@ class VehicleSim:
             params = (m.param1, m.param2, m.param3, m.param4, float(m.x), float(m.y), m.z)  # type: ignore[attr-defined]
             self._ack(m.command, self.command(m.command, params), msg)  # type: ignore[attr-defined]
         elif kind == "SET_MODE":
-            self._ack(mavlink.MAV_CMD_DO_SET_MODE, self.autopilot.set_mode(msg.custom_mode), msg)  # type: ignore[attr-defined]
+            custom = msg.custom_mode
+            if self.px4 is not None:
+                result = self.px4.set_mode((custom >> 16) & 0xFF, (custom >> 24) & 0xFF)
+            else:
+                result = self.autopilot.set_mode(custom)
+            self._ack(mavlink.MAV_CMD_DO_SET_MODE, result, msg)
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             self._position_target(msg)
 
@@ -256,6 +267,8 @@ class VehicleSim:
             force = int(p[1]) == 21196
             return ap.arm(force) if p[0] >= 0.5 else ap.disarm(force)
         if command == mavlink.MAV_CMD_NAV_TAKEOFF:
+            if self.px4 is not None:
+                return self.px4.takeoff(p[6], self.options.home_alt_m)
             return ap.takeoff(p[6])
         if command == mavlink.MAV_CMD_NAV_LAND:
             return ap.set_mode(MODE["land"])
@@ -264,8 +277,12 @@ class VehicleSim:
         if command == mavlink.MAV_CMD_DO_SET_MODE:
             if not int(p[0]) & mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
                 return Result.UNSUPPORTED
+            if self.px4 is not None:
+                return self.px4.set_mode(int(p[1]), int(p[2]))
             return ap.set_mode(int(p[1]))
         if command == mavlink.MAV_CMD_CONDITION_YAW:
+            if self.px4 is not None:
+                return Result.UNSUPPORTED
             return ap.condition_yaw(p[0], p[1], int(p[2]) or 1, p[3] >= 0.5)
         if command == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
             return self._set_interval(int(p[0]), p[1])
@@ -315,6 +332,10 @@ class VehicleSim:
             return
         if pos is not None and not all(math.isfinite(c) for c in pos):
             return
+        if self.px4 is not None:
+            self.px4.setpoint_received()
+            if self.px4.in_takeoff:
+                return
         self.autopilot.position_target(pos, vel, yaw)
 
 
