@@ -213,3 +213,18 @@ def test_emulated_pen_from_its_file_alone_squeezes_the_sliders() -> None:
         assert all(-0.004 - 1e-9 <= x <= 0 for x in early + late)
     finally:
         group.close()
+
+
+def test_project_device_files_parse() -> None:
+    from pathlib import Path
+
+    from spirob_fleet.device_config import load_device_file
+
+    devices = Path(__file__).resolve().parents[2] / "devices"
+    files = [p for p in sorted(devices.glob("*.yaml")) if "pen_serial" in p.read_text()]
+    if not files:
+        pytest.skip("no device files with a pen_serial section yet")
+    for path in files:
+        cfg = load_device_file(path)
+        assert cfg.read_only, path
+        pen_serial.parse_options(cfg)
