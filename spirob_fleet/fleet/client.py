@@ -25,6 +25,9 @@ from spirob_fleet.fleet.network import FleetNetwork, open_session
 
 log = logging.getLogger(__name__)
 
+COMMAND_TIMEOUT_S = 2.0
+SLOW_OP_TIMEOUT_S = 15.0
+SLOW_OPS = frozenset({"add_object", "remove_object"})
 KEEPALIVE_PERIOD_S = 0.1
 RESYNC_PERIOD_S = 1.0
 
@@ -261,8 +264,14 @@ class FleetClient:
         return found[0]
 
     # --- commands ----------------------------------------------------------------------------------
-    def command(self, device: str, op: str, *, timeout_s: float = 2.0, **args: Any) -> dict[str, Any]:
-        """Send one command and wait for its ack; returns the ack's result or raises the typed error."""
+    def command(self, device: str, op: str, *, timeout_s: float | None = None, **args: Any) -> dict[str, Any]:
+        """Send one command and wait for its ack; returns the ack's result or raises the typed error.
+
+        The default timeout is COMMAND_TIMEOUT_S, or SLOW_OP_TIMEOUT_S for scene edits (a MuJoCo
+        backend rebuilds its model for them).
+        """
+        if timeout_s is None:
+            timeout_s = SLOW_OP_TIMEOUT_S if op in SLOW_OPS else COMMAND_TIMEOUT_S
         payload = codec.encode_json({"op": op, **args})
         querier = self._queriers.get((device, timeout_s))
         if querier is None:
