@@ -6,7 +6,8 @@ description: quadcopter carrying the 3-cable arm under its belly
 backend: sim
 backends:
   sim:
-    # the built-in MAVLink vehicle (an ArduPilot copter); `spirob-fleet drone sim --device devices/drone.yaml`
+    # the built-in MAVLink vehicle; `spirob-fleet drone sim --device devices/drone.yaml`
+    autopilot: ardupilot              # or px4 (custom main/sub modes, offboard)
     listen: "udpin:127.0.0.1:14560"   # the link talks to it with udpout:127.0.0.1:14560
     prearm_delay_s: 2.0               # pre-arm checks fail for this long after boot
     time_scale: 1.0
