@@ -34,6 +34,8 @@ class Rig:
     """Read-only devices: move the cables by hand by these displacements (m) from where they started."""
     position_tolerance_m: float = 0.001
     """How close position mode must come to its setpoint (the contract's stated tolerance)."""
+    speed_tolerance_rel: float = 0.3
+    """How close speed mode must come to its setpoint, relative (the contract's stated tolerance)."""
     elastic_load: bool = True
     """The cables pull back when relaxed (an arm's elastic layer); False for an ideal backend."""
 

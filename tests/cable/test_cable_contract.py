@@ -1,7 +1,8 @@
 """The cable-interface contract: every CableGroup backend in backends_under_test.py passes it.
 
 Stated tolerances: position mode within `rig.position_tolerance_m` of its setpoint within 2 s;
-speed mode moves the cable the commanded way at ±30 % of the commanded speed; force mode reports a
+speed mode moves the cable the commanded way within `rig.speed_tolerance_rel` (30 % unless a
+backend states otherwise) of the commanded speed; force mode reports a
 tension within ±25 % of its setpoint and pulls the cable in; hold keeps a loaded cable within the
 position tolerance; relax lets a loaded cable pay out by more than 2 mm and its tension fall.
 """
@@ -186,8 +187,8 @@ def test_speed_mode_moves_the_cable_the_commanded_way(rig: Rig, speed_m_s: float
     end = still_active(rig.step(0.0))
     elapsed = end.stamp_s - start.stamp_s
     moved = end.cables[0].length_m - start.cables[0].length_m
-    assert moved / elapsed == pytest.approx(speed_m_s, rel=0.3)
-    assert sum(speeds) / len(speeds) == pytest.approx(speed_m_s, rel=0.3)
+    assert moved / elapsed == pytest.approx(speed_m_s, rel=rig.speed_tolerance_rel)
+    assert sum(speeds) / len(speeds) == pytest.approx(speed_m_s, rel=rig.speed_tolerance_rel)
 
 
 def test_force_mode_raises_tension_and_pulls_in(rig: Rig) -> None:
