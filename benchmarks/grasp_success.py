@@ -25,13 +25,13 @@ from pathlib import Path
 # benchmarks/logging.py (another benchmark) would shadow the standard library's `logging` module
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
-import argparse
-import json
-import math
-import tempfile
-import time
-from concurrent.futures import ProcessPoolExecutor
-from typing import Any
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+from typing import Any  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DEVICE_FILE = ROOT / "devices" / "planar_arm.yaml"
@@ -56,8 +56,13 @@ def object_spec(text: str, fixed: bool) -> dict[str, Any]:
     elif kind == "box":
         spec = {"kind": "box", "size_m": [size_m, size_m, 0.1], "z": 0.05}
     elif kind == "egg":
-        spec = {"kind": "egg", "diameter_m": size_m, "length_m": size_m * 1.3,
-                "quat_wxyz": [math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0], "z": size_m / 2}
+        spec = {
+            "kind": "egg",
+            "diameter_m": size_m,
+            "length_m": size_m * 1.3,
+            "quat_wxyz": [math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0],
+            "z": size_m / 2,
+        }
     else:
         raise SystemExit(f"unknown object kind {kind!r}: use cylinder, sphere, box or egg")
     spec["fixed"] = fixed
@@ -97,11 +102,20 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
     obj = dict(job["object"])
     z = obj.pop("z")
     obj.update(name="target", position_m=[p * math.cos(alpha), p * math.sin(alpha), z])
-    step: dict[str, Any] = {"type": "octopus_grasp", "device": DEVICE, "target": {"object": "target"},
-                            "timeout_s": 40}
+    step: dict[str, Any] = {
+        "type": "octopus_grasp",
+        "device": DEVICE,
+        "target": {"object": "target"},
+        "timeout_s": 40,
+    }
     step.update(job.get("step", {}))
-    spec = MissionSpec.model_validate({"name": "grasp_trial", "scene": {DEVICE: [obj]},
-                                       "steps": [{"type": "activate", "devices": [DEVICE]}, step]})
+    spec = MissionSpec.model_validate(
+        {
+            "name": "grasp_trial",
+            "scene": {DEVICE: [obj]},
+            "steps": [{"type": "activate", "devices": [DEVICE]}, step],
+        }
+    )
     store = CalibrationStore(job["store"])
     t0 = time.perf_counter()
     try:
@@ -115,16 +129,36 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
     reason = rec.message if rec.status == "success" else f"{rec.status}: {rec.message}"
     if rec.status == "success" and not m.get("grasp_held"):
         reason = f"cables said grasped, scene says not held (contact {m.get('hold_contact_fraction')})"
-    keep = ("f1_n", "contact_current_a", "contact_threshold_a", "contact_time_s", "scene_first_touch_s",
-            "contact_reach_length_m", "grasp_held", "hold_contact_force_n", "object_towards_base_m",
-            "peak_tension_n", "final_phase")
-    return {**_key(job), "success": ok, "step_status": rec.status, "reason": reason,
-            "measured": {k: m.get(k) for k in keep}, "wall_s": time.perf_counter() - t0}
+    keep = (
+        "f1_n",
+        "contact_current_a",
+        "contact_threshold_a",
+        "contact_time_s",
+        "scene_first_touch_s",
+        "contact_reach_length_m",
+        "grasp_held",
+        "hold_contact_force_n",
+        "object_towards_base_m",
+        "peak_tension_n",
+        "final_phase",
+    )
+    return {
+        **_key(job),
+        "success": ok,
+        "step_status": rec.status,
+        "reason": reason,
+        "measured": {k: m.get(k) for k in keep},
+        "wall_s": time.perf_counter() - t0,
+    }
 
 
 def _key(job: dict[str, Any]) -> dict[str, Any]:
-    return {"object": job["name"], "p_m": job["p_m"], "alpha_deg": round(math.degrees(job["alpha_rad"]), 1),
-            "f1_override_n": job.get("step", {}).get("c0")}
+    return {
+        "object": job["name"],
+        "p_m": job["p_m"],
+        "alpha_deg": round(math.degrees(job["alpha_rad"]), 1),
+        "f1_override_n": job.get("step", {}).get("c0"),
+    }
 
 
 def run_jobs(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:
@@ -133,8 +167,12 @@ def run_jobs(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for i, res in enumerate(pool.map(trial, jobs), 1):
             mark = "ok " if res["success"] else "FAIL"
-            print(f"  [{i}/{len(jobs)}] {mark} {res['object']:>14} p={res['p_m']:.2f} α={res['alpha_deg']:5.1f}° "
-                  f"{res['reason'][:90]}", flush=True)
+            print(
+                f"  [{i}/{len(jobs)}] {mark} {res['object']:>14} p={res['p_m']:.2f} "
+                f"α={res['alpha_deg']:5.1f}° "
+                f"{res['reason'][:90]}",
+                flush=True,
+            )
             out.append(res)
     return out
 
@@ -154,11 +192,16 @@ def table(results: list[dict[str, Any]], positions: list[str]) -> str:
 def main(argv: list[str] | None = None) -> int:
     """Run the protocol (or the F1⁰ sweep with --fit), print the table, write the result file."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--objects", nargs="+", default=DEFAULT_OBJECTS, help="kind:size_m (cylinder, sphere, box, egg)")
+    ap.add_argument(
+        "--objects", nargs="+", default=DEFAULT_OBJECTS, help="kind:size_m (cylinder, sphere, box, egg)"
+    )
     ap.add_argument("--positions", nargs="+", default=DEFAULT_POSITIONS, help="p_m,alpha_deg")
-    ap.add_argument("--free", action="store_true",
-                    help="objects rest free on the table (default: held in place, as the paper's were handed "
-                         "by a person)")
+    ap.add_argument(
+        "--free",
+        action="store_true",
+        help="objects rest free on the table (default: held in place, as the paper's were handed "
+        "by a person)",
+    )
     ap.add_argument("--jobs", type=int, default=2, help="parallel trials (the machine has 2 cores)")
     ap.add_argument("--fit", action="store_true", help="sweep F1⁰ at each position and fit c0..c2")
     ap.add_argument("--f1", nargs="+", type=float, default=[6, 8, 10, 12, 14, 16], help="F1⁰ values of --fit")
@@ -168,26 +211,50 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="grasp_cal_") as store:
         cal = calibrate(store)
-        print(f"calibrated: threshold {cal['contact_current_a']:.3f} A at F1⁰ = {cal['contact_reference_f1_n']:.1f} N,"
-              f" slope {cal['contact_current_slope_a_per_n'] * 1000:.1f} mA/N (runs: {cal['contact_runs_peak_current_a']})")
+        print(
+            f"calibrated: threshold {cal['contact_current_a']:.3f} A at F1⁰ = "
+            f"{cal['contact_reference_f1_n']:.1f} N, "
+            f"slope {cal['contact_current_slope_a_per_n'] * 1000:.1f} mA/N, "
+            f"per-pull profile of {len(cal['contact_profile_f1_n'])} runs, empty grasp at "
+            f"{cal['empty_grasp_length_m'] * 100:.1f} cm"
+        )
         positions = [parse_position(p) for p in args.positions]
         objects = [(name, object_spec(name, not args.free)) for name in args.objects]
         base = {"store": store}
         if args.fit:
             return fit(args, objects, positions, base, cal, t0)
-        jobs = [{**base, "name": n, "object": o, "p_m": p, "alpha_rad": a} for n, o in objects for p, a in positions]
-        print(f"{len(jobs)} trials ({len(objects)} objects × {len(positions)} positions), {args.jobs} workers")
+        jobs = [
+            {**base, "name": n, "object": o, "p_m": p, "alpha_rad": a}
+            for n, o in objects
+            for p, a in positions
+        ]
+        print(
+            f"{len(jobs)} trials ({len(objects)} objects × {len(positions)} positions), {args.jobs} workers"
+        )
         results = run_jobs(jobs, args.jobs)
     wall = time.perf_counter() - t0
     rate = sum(r["success"] for r in results) / len(results)
     print(table(results, args.positions))
-    print(f"success rate {rate:.1%} ({sum(r['success'] for r in results)}/{len(results)}; goal ≥ 90 %, paper 94.4 %)"
-          f"; {wall:.0f} s wall on a loaded 2-core machine")
-    summary = {"benchmark": "grasp_success", "rate": rate, "trials": len(results),
-               "successes": sum(r["success"] for r in results), "goal": 0.9, "paper_rate": 0.944,
-               "objects": args.objects, "positions": args.positions, "fixed_objects": not args.free,
-               "calibration": cal, "wall_s": wall, "results": results,
-               "note": "simulated time on LocalFleet; wall time measured under load from other work"}
+    print(
+        f"success rate {rate:.1%} ({sum(r['success'] for r in results)}/{len(results)}; "
+        "goal ≥ 90 %, paper 94.4 %)"
+        f"; {wall:.0f} s wall on a loaded 2-core machine"
+    )
+    summary = {
+        "benchmark": "grasp_success",
+        "rate": rate,
+        "trials": len(results),
+        "successes": sum(r["success"] for r in results),
+        "goal": 0.9,
+        "paper_rate": 0.944,
+        "objects": args.objects,
+        "positions": args.positions,
+        "fixed_objects": not args.free,
+        "calibration": cal,
+        "wall_s": wall,
+        "results": results,
+        "note": "simulated time on LocalFleet; wall time measured under load from other work",
+    }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(summary, indent=2, default=str) + "\n")
     print(f"wrote {args.out}")
@@ -198,15 +265,25 @@ def fit(args, objects, positions, base, cal, t0) -> int:
     """F1⁰ sweep: for each object and position, which F1⁰ (c1 = c2 = 0, c0 = F1⁰) grasps; fit c0..c2."""
     from spirob_fleet.mission.strategies.octopus_rule import fit_coefficients
 
-    jobs = [{**base, "name": n, "object": o, "p_m": p, "alpha_rad": a, "step": {"c0": f1, "c1": 0.0, "c2": 0.0}}
-            for n, o in objects for p, a in positions for f1 in args.f1]
+    jobs = [
+        {**base, "name": n, "object": o, "p_m": p, "alpha_rad": a, "step": {"c0": f1, "c1": 0.0, "c2": 0.0}}
+        for n, o in objects
+        for p, a in positions
+        for f1 in args.f1
+    ]
     print(f"F1⁰ sweep: {len(jobs)} trials")
     results = run_jobs(jobs, args.jobs)
     samples, rows = [], []
     for name, _ in objects:
         for p, a in positions:
-            good = [r["f1_override_n"] for r in results if r["object"] == name and r["p_m"] == p
-                    and r["alpha_deg"] == round(math.degrees(a), 1) and r["success"]]
+            good = [
+                r["f1_override_n"]
+                for r in results
+                if r["object"] == name
+                and r["p_m"] == p
+                and r["alpha_deg"] == round(math.degrees(a), 1)
+                and r["success"]
+            ]
             rows.append({"object": name, "p_m": p, "alpha_deg": math.degrees(a), "successful_f1_n": good})
             print(f"{name:>14} p={p:.2f} α={math.degrees(a):5.1f}°: grasps with F1⁰ = {good}")
             if good:
@@ -214,9 +291,20 @@ def fit(args, objects, positions, base, cal, t0) -> int:
     coeffs = fit_coefficients(samples) if len(samples) >= 3 else None
     print(f"fit: c0, c1, c2 = {coeffs}" if coeffs else "fit: too few graspable positions")
     if args.fit_out:
-        args.fit_out.write_text(json.dumps({"coefficients": coeffs, "rows": rows, "calibration": cal,
-                                            "results": results, "wall_s": time.perf_counter() - t0},
-                                           indent=2, default=str) + "\n")
+        args.fit_out.write_text(
+            json.dumps(
+                {
+                    "coefficients": coeffs,
+                    "rows": rows,
+                    "calibration": cal,
+                    "results": results,
+                    "wall_s": time.perf_counter() - t0,
+                },
+                indent=2,
+                default=str,
+            )
+            + "\n"
+        )
         print(f"wrote {args.fit_out}")
     return 0
 

@@ -53,7 +53,9 @@ class CalibrationStore:
         except FileNotFoundError:
             return {}
         except OSError as exc:
-            raise CalibrationError(f"cannot read {path}: {exc}", hint="check the file's permissions") from None
+            raise CalibrationError(
+                f"cannot read {path}: {exc}", hint="check the file's permissions"
+            ) from None
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:

@@ -15,12 +15,11 @@ Success is decided from the cables; in simulation the step also records `grasp_h
 
 from __future__ import annotations
 
-import math
 from enum import StrEnum
 from typing import Any
 
 from spirob_fleet.cable.models import CableMode
-from spirob_fleet.errors import SpirobError
+from spirob_fleet.errors import ConfigError
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext
@@ -51,6 +50,8 @@ HOLD_CHECK_S = 1.0
 """How long the grasp is watched after it is made."""
 HOLD_DRIFT_M = 0.01
 """The reaching cable may creep this much during the hold check (more: the object is slipping out)."""
+EMPTY_GRASP_MARGIN_M = 0.01
+"""A grasp whose reaching cable ends within this of the calibrated empty grasp's length holds nothing."""
 HOLD_TENSION_FRACTION = 0.8
 """The reaching cable must keep this fraction of the grasp tension during the hold check."""
 
@@ -72,18 +73,23 @@ class OctopusGraspBehaviour(Behaviour):
     def start(self, ctx: MissionContext) -> None:
         step = self.step
         self.device = step.device
+        self.phase: Phase | None = None
         ctx.drive(self.device)
         names = ctx.fleet.cable_names(self.device)
         try:
             self.hold = cable_index(names, step.hold_cable)
             self.reach = cable_index(names, step.reach_cable)
         except KeyError as exc:
-            raise rule.ConfigError(f"{self.device}: {exc.args[0]}", hint="name the cables of the device file") \
-                from None
+            raise ConfigError(
+                f"{self.device}: {exc.args[0]}", hint="name the cables of the device file"
+            ) from None
         if self.hold == self.reach:
-            raise rule.ConfigError(f"{self.device}: hold_cable and reach_cable are the same cable",
-                                   hint="a 2-cable grasp holds with one cable and reaches with the other")
+            raise ConfigError(
+                f"{self.device}: hold_cable and reach_cable are the same cable",
+                hint="a 2-cable grasp holds with one cable and reaches with the other",
+            )
         calibration = rule.device_calibration(ctx, self.device)
+        self.empty_grasp_m = _empty_grasp_length(calibration, step.grasp_tension_n or DEFAULT_GRASP_TENSION_N)
         self.threshold = rule.threshold(ctx, self.device, step.contact_current_a)
         self.coeffs = rule.coefficients(step, calibration)
         p, alpha, position = rule.target_polar(ctx, self.device, step.target)
@@ -95,12 +101,18 @@ class OctopusGraspBehaviour(Behaviour):
         self.max_reach = step.max_reach_length_m or DEFAULT_MAX_REACH_LENGTH_M
         self.scene = SceneWatch.open(ctx, self.device, step.target, position)
         self.measured.update(
-            target_p_m=p, target_alpha_rad=alpha, f1_n=self.f1_n, c0=self.coeffs.c0, c1=self.coeffs.c1,
-            c2=self.coeffs.c2, coefficients_from=self.coeffs.source,
-            contact_threshold_a=self.contact_threshold_a, threshold_from=self.threshold.source,
-            peak_tension_n={}, phases=[],
+            target_p_m=p,
+            target_alpha_rad=alpha,
+            f1_n=self.f1_n,
+            c0=self.coeffs.c0,
+            c1=self.coeffs.c1,
+            c2=self.coeffs.c2,
+            coefficients_from=self.coeffs.source,
+            contact_threshold_a=self.contact_threshold_a,
+            threshold_from=self.threshold.source,
+            peak_tension_n={},
+            phases=[],
         )
-        self.phase: Phase | None = None
         self._above = 0
         self._peak_current = 0.0
         self._enter(ctx, Phase.PACKING)
@@ -122,12 +134,20 @@ class OctopusGraspBehaviour(Behaviour):
         """The present phase's cable commands (also what `resume` sends again)."""
         h, r, phase = self.hold, self.reach, self.phase
         if phase is Phase.PACKING:
-            cmds = [cable_command(h, CableMode.FORCE, self.pack_n), cable_command(r, CableMode.FORCE, KEEP_TAUT_N)]
+            cmds = [
+                cable_command(h, CableMode.FORCE, self.pack_n),
+                cable_command(r, CableMode.FORCE, KEEP_TAUT_N),
+            ]
         elif phase is Phase.REACHING:
-            cmds = [cable_command(h, CableMode.FORCE, self.f1_n), cable_command(r, CableMode.SPEED, -self.speed)]
+            cmds = [
+                cable_command(h, CableMode.FORCE, self.f1_n),
+                cable_command(r, CableMode.SPEED, -self.speed),
+            ]
         elif phase is Phase.WRAPPING:
-            cmds = [cable_command(h, CableMode.FORCE, self._wrap_hold_n(ctx)),
-                    cable_command(r, CableMode.FORCE, self.wrap_reach_n)]
+            cmds = [
+                cable_command(h, CableMode.FORCE, self._wrap_hold_n(ctx)),
+                cable_command(r, CableMode.FORCE, self.wrap_reach_n),
+            ]
         elif phase in (Phase.GRASPING, Phase.TRANSFER):
             cmds = [cable_command(h, CableMode.RELAXED), cable_command(r, CableMode.SPEED, -self.speed)]
         else:
@@ -172,8 +192,11 @@ class OctopusGraspBehaviour(Behaviour):
             self._above = self._above + 1 if current > limit_a else 0
         if self._above >= CONFIRM_SAMPLES:
             self.measured.update(
-                contact_current_a=current, contact_threshold_at_contact_a=limit_a, contact_time_s=ctx.now_s() - self.started_s,
-                contact_reach_length_m=pulled_m, contact_reach_tension_n=reach.tension_n,
+                contact_current_a=current,
+                contact_threshold_at_contact_a=limit_a,
+                contact_time_s=ctx.now_s() - self.started_s,
+                contact_reach_length_m=pulled_m,
+                contact_reach_tension_n=reach.tension_n,
                 reach_peak_current_before_contact_a=self._peak_current,
             )
             self.wrap_reach_n = max(KEEP_TAUT_N, float(reach.tension_n))
@@ -184,7 +207,9 @@ class OctopusGraspBehaviour(Behaviour):
                 f"no contact after pulling the reaching cable {pulled_m * 100:.1f} cm (max_reach_length_m): "
                 f"its current peaked at {self._peak_current:.3f} A, never over the threshold "
                 f"(at the end {limit_a:.3f} A) — the object is out of reach, or F1⁰ = {self.f1_n:.1f} N "
-                "sends the arm past it", reach_peak_current_a=self._peak_current, reach_length_m=pulled_m,
+                "sends the arm past it",
+                reach_peak_current_a=self._peak_current,
+                reach_length_m=pulled_m,
                 **self.scene.touch(self.started_s),
             )
         return Status.RUNNING
@@ -194,13 +219,18 @@ class OctopusGraspBehaviour(Behaviour):
             self.measured["wrap_reach_length_m"] = pulled_m
             self._enter(ctx, Phase.GRASPING)
         else:
-            ctx.fleet.set_cables(self.device, [cable_command(self.hold, CableMode.FORCE, self._wrap_hold_n(ctx))])
+            ctx.fleet.set_cables(
+                self.device, [cable_command(self.hold, CableMode.FORCE, self._wrap_hold_n(ctx))]
+            )
         return Status.RUNNING
 
     def _tick_grasping(self, ctx, hold, reach, in_phase_s, pulled_m) -> Status:
         if reach.tension_n >= self.grasp_n:
-            self.measured.update(grasp_time_s=ctx.now_s() - self.started_s, grasp_pull_m=pulled_m,
-                                 grasp_reach_length_m=reach.length_m)
+            self.measured.update(
+                grasp_time_s=ctx.now_s() - self.started_s,
+                grasp_pull_m=pulled_m,
+                grasp_reach_length_m=reach.length_m,
+            )
             self._enter(ctx, Phase.TRANSFER if self.step.transfer_length_m > 0 else Phase.HOLDING)
             return Status.RUNNING
         if pulled_m > MAX_GRASP_PULL_M:
@@ -227,15 +257,29 @@ class OctopusGraspBehaviour(Behaviour):
             return Status.RUNNING
         drift = abs(reach.length_m - self._hold_start_m)
         mean_n = sum(self._hold_tensions) / len(self._hold_tensions)
-        self.measured.update(hold_drift_m=drift, hold_mean_tension_n=mean_n,
-                             hold_s=ctx.now_s() - self.phase_started_s, total_s=self.elapsed_s(ctx))
+        self.measured.update(
+            hold_drift_m=drift,
+            hold_mean_tension_n=mean_n,
+            hold_s=ctx.now_s() - self.phase_started_s,
+            total_s=self.elapsed_s(ctx),
+        )
         self.measured.update(self.scene.outcome(ctx, self.started_s))
         if mean_n < HOLD_TENSION_FRACTION * self.grasp_n:
-            return self.fail(f"grasp lost: reaching-cable tension {mean_n:.1f} N under "
-                             f"{HOLD_TENSION_FRACTION:.0%} of {self.grasp_n:g} N")
+            return self.fail(
+                f"grasp lost: reaching-cable tension {mean_n:.1f} N under "
+                f"{HOLD_TENSION_FRACTION:.0%} of {self.grasp_n:g} N"
+            )
+        if self.empty_grasp_m is not None and reach.length_m < self.empty_grasp_m + EMPTY_GRASP_MARGIN_M:
+            return self.fail(
+                f"nothing in the grasp: the reaching cable is at {reach.length_m * 100:.1f} cm, "
+                f"as curled as the calibrated empty grasp ({self.empty_grasp_m * 100:.1f} cm)",
+                empty_grasp_length_m=self.empty_grasp_m,
+            )
         if drift > HOLD_DRIFT_M:
-            return self.fail(f"grasp slipping: the reaching cable crept {drift * 1000:.0f} mm in "
-                             f"{HOLD_CHECK_S:g} s at {mean_n:.1f} N")
+            return self.fail(
+                f"grasp slipping: the reaching cable crept {drift * 1000:.0f} mm in "
+                f"{HOLD_CHECK_S:g} s at {mean_n:.1f} N"
+            )
         held = self.measured.get("grasp_held")
         extra = "" if held is None else f"; scene: {'held' if held else 'NOT held'}"
         return self.succeed(f"grasped at {mean_n:.1f} N, drift {drift * 1000:.1f} mm{extra}")
@@ -246,10 +290,12 @@ class OctopusGraspBehaviour(Behaviour):
         self.measured["final_phase"] = self.phase.value if self.phase else None
 
 
-def _finite(value: Any) -> bool:
-    return isinstance(value, int | float) and math.isfinite(value)
+def _empty_grasp_length(calibration: dict[str, Any], grasp_n: float) -> float | None:
+    """The calibrated empty grasp's reaching-cable length, if it was made at this grasp tension."""
+    length, tension = calibration.get("empty_grasp_length_m"), calibration.get("empty_grasp_tension_n")
+    if isinstance(length, int | float) and isinstance(tension, int | float) and abs(tension - grasp_n) < 1.0:
+        return float(length)
+    return None
 
 
 register_leaf("octopus_grasp", OctopusGraspBehaviour)
-
-__all__ = ["OctopusGraspBehaviour", "Phase", "SpirobError"]

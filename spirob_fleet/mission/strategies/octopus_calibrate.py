@@ -1,5 +1,9 @@
 """The `calibrate_contact` step: reach with nothing to touch, set the contact-current threshold.
 
+After the last run it also makes an empty grasp (the reaching cable pulled to the grasp tension
+with nothing in the arm) and stores the reaching cable's length there: a grasp that ends that
+curled has nothing in it.
+
 Each run relaxes the arm (RELAX_S), packs it, and reaches as the octopus grasp does (holding cable
 in force mode at F1⁰, reaching cable pulled at constant speed) until the reaching cable has been
 pulled the grasp's max reach length, recording the largest |current| of the reaching motor (after
@@ -45,23 +49,34 @@ class CalibrateContactBehaviour(Behaviour):
             self.hold = cable_index(names, step.hold_cable)
             self.reach = cable_index(names, step.reach_cable)
         except KeyError as exc:
-            raise ConfigError(f"{self.device}: {exc.args[0]}", hint="name the cables of the device file") from None
+            raise ConfigError(
+                f"{self.device}: {exc.args[0]}", hint="name the cables of the device file"
+            ) from None
         if self.hold == self.reach:
-            raise ConfigError(f"{self.device}: hold_cable and reach_cable are the same cable",
-                              hint="a 2-cable arm holds with one cable and reaches with the other")
+            raise ConfigError(
+                f"{self.device}: hold_cable and reach_cable are the same cable",
+                hint="a 2-cable arm holds with one cable and reaches with the other",
+            )
         coeffs = rule.coefficients(step, rule.device_calibration(ctx, self.device))
         p, alpha, _ = rule.target_polar(ctx, self.device, step.target)
         centre = coeffs.f1_n(p, alpha)
         if step.runs == 1:
             self.f1s = [centre]
         else:
-            self.f1s = [max(rule.F1_MIN_N, centre - F1_SPREAD_N + 2 * F1_SPREAD_N * k / (step.runs - 1))
-                        for k in range(step.runs)]
+            self.f1s = [
+                max(rule.F1_MIN_N, centre - F1_SPREAD_N + 2 * F1_SPREAD_N * k / (step.runs - 1))
+                for k in range(step.runs)
+            ]
         self.peaks: list[float] = []
         self.profiles: list[list[float]] = []
         self.run = 0
-        self.measured.update(runs=step.runs, margin=step.margin, f1_n=self.f1s, peak_current_a=self.peaks,
-                             max_reach_length_m=grasp.DEFAULT_MAX_REACH_LENGTH_M)
+        self.measured.update(
+            runs=step.runs,
+            margin=step.margin,
+            f1_n=self.f1s,
+            peak_current_a=self.peaks,
+            max_reach_length_m=grasp.DEFAULT_MAX_REACH_LENGTH_M,
+        )
         self._begin(ctx, "relax")
 
     def _begin(self, ctx: MissionContext, phase: str) -> None:
@@ -76,12 +91,21 @@ class CalibrateContactBehaviour(Behaviour):
         h, r = self.hold, self.reach
         if self.phase == "relax":
             cmds = [cable_command(h, CableMode.RELAXED), cable_command(r, CableMode.RELAXED)]
+        elif self.phase == "empty_grasp":
+            cmds = [
+                cable_command(h, CableMode.RELAXED),
+                cable_command(r, CableMode.SPEED, -grasp.DEFAULT_REACH_SPEED_M_S),
+            ]
         elif self.phase == "packing":
-            cmds = [cable_command(h, CableMode.FORCE, grasp.DEFAULT_PACK_TENSION_N),
-                    cable_command(r, CableMode.FORCE, grasp.KEEP_TAUT_N)]
+            cmds = [
+                cable_command(h, CableMode.FORCE, grasp.DEFAULT_PACK_TENSION_N),
+                cable_command(r, CableMode.FORCE, grasp.KEEP_TAUT_N),
+            ]
         else:
-            cmds = [cable_command(h, CableMode.FORCE, self.f1s[self.run]),
-                    cable_command(r, CableMode.SPEED, -grasp.DEFAULT_REACH_SPEED_M_S)]
+            cmds = [
+                cable_command(h, CableMode.FORCE, self.f1s[self.run]),
+                cable_command(r, CableMode.SPEED, -grasp.DEFAULT_REACH_SPEED_M_S),
+            ]
         ctx.fleet.set_cables(self.device, cmds)
 
     def resume(self, ctx: MissionContext) -> None:
@@ -97,6 +121,11 @@ class CalibrateContactBehaviour(Behaviour):
         if self.phase == "relax":
             if in_phase_s >= RELAX_S:
                 self._begin(ctx, "packing")
+        elif self.phase == "empty_grasp":
+            pulled_m = self.start_length_m - reach.length_m
+            if reach.tension_n >= grasp.DEFAULT_GRASP_TENSION_N or pulled_m > 2 * grasp.MAX_GRASP_PULL_M:
+                self.empty_grasp_length_m = float(reach.length_m)
+                return self._finish(ctx)
         elif self.phase == "packing":
             if in_phase_s >= PACK_S:
                 self._begin(ctx, "reaching")
@@ -109,12 +138,12 @@ class CalibrateContactBehaviour(Behaviour):
             if pulled_m >= grasp.DEFAULT_MAX_REACH_LENGTH_M:
                 self.peaks.append(self._peak)
                 self.profiles.append(rule.profile_bins(*self._samples, grasp.DEFAULT_MAX_REACH_LENGTH_M))
-                ctx.progress(f"{self.record.path} calibrate_contact: run {self.run + 1}/{self.step.runs} "
-                             f"F1⁰ = {self.f1s[self.run]:.1f} N, largest current {self._peak:.3f} A")
+                ctx.progress(
+                    f"{self.record.path} calibrate_contact: run {self.run + 1}/{self.step.runs} "
+                    f"F1⁰ = {self.f1s[self.run]:.1f} N, largest current {self._peak:.3f} A"
+                )
                 self.run += 1
-                if self.run >= self.step.runs:
-                    return self._finish(ctx)
-                self._begin(ctx, "relax")
+                self._begin(ctx, "empty_grasp" if self.run >= self.step.runs else "relax")
         return Status.RUNNING
 
     def _finish(self, ctx: MissionContext) -> Status:
@@ -127,17 +156,24 @@ class CalibrateContactBehaviour(Behaviour):
             "contact_max_reach_length_m": grasp.DEFAULT_MAX_REACH_LENGTH_M,
             "contact_reach_speed_m_s": grasp.DEFAULT_REACH_SPEED_M_S,
             "contact_calibrated_wall_s": time.time(),
+            "empty_grasp_length_m": self.empty_grasp_length_m,
+            "empty_grasp_tension_n": grasp.DEFAULT_GRASP_TENSION_N,
         }
         store = store_of(ctx.calibration)
         store.update(self.device, values)
-        ctx.fleet.set_cables(self.device, [cable_command(self.hold, CableMode.RELAXED),
-                                           cable_command(self.reach, CableMode.RELAXED)])
+        ctx.fleet.set_cables(
+            self.device,
+            [cable_command(self.hold, CableMode.RELAXED), cable_command(self.reach, CableMode.RELAXED)],
+        )
         return self.succeed(
             f"threshold {found.current_a:.3f} A at F1⁰ = {found.reference_f1_n:.1f} N "
             f"(+{found.slope_a_per_n * 1000:.1f} mA/N), largest no-contact current {max(self.peaks):.3f} A; "
             f"stored in {store.path(self.device)}",
-            threshold_a=found.current_a, threshold_slope_a_per_n=found.slope_a_per_n,
-            threshold_reference_f1_n=found.reference_f1_n, largest_current_a=max(self.peaks),
+            threshold_a=found.current_a,
+            threshold_slope_a_per_n=found.slope_a_per_n,
+            threshold_reference_f1_n=found.reference_f1_n,
+            largest_current_a=max(self.peaks),
+            empty_grasp_length_m=self.empty_grasp_length_m,
             calibration_file=str(store.path(self.device)),
         )
 

@@ -100,19 +100,29 @@ class Threshold:
 
     def to_calibration(self) -> dict[str, Any]:
         """The calibration-store form."""
-        return {"contact_current_a": self.current_a, "contact_current_slope_a_per_n": self.slope_a_per_n,
-                "contact_reference_f1_n": self.reference_f1_n, "contact_margin": self.margin,
-                "contact_profile_reach_m": list(self.profile_reach_m),
-                "contact_profile_f1_n": list(self.profile_f1_n),
-                "contact_profile_current_a": [list(r) for r in self.profile_current_a]}
+        return {
+            "contact_current_a": self.current_a,
+            "contact_current_slope_a_per_n": self.slope_a_per_n,
+            "contact_reference_f1_n": self.reference_f1_n,
+            "contact_margin": self.margin,
+            "contact_profile_reach_m": list(self.profile_reach_m),
+            "contact_profile_f1_n": list(self.profile_f1_n),
+            "contact_profile_current_a": [list(r) for r in self.profile_current_a],
+        }
 
     @classmethod
     def from_calibration(cls, cal: dict[str, Any], source: str = "calibration") -> Threshold:
         """From the calibration-store form."""
-        return cls(float(cal["contact_current_a"]), float(cal.get("contact_current_slope_a_per_n", 0.0)),
-                   float(cal.get("contact_reference_f1_n", 0.0)), source, float(cal.get("contact_margin", 1.0)),
-                   tuple(cal.get("contact_profile_reach_m", ())), tuple(cal.get("contact_profile_f1_n", ())),
-                   tuple(tuple(r) for r in cal.get("contact_profile_current_a", ())))
+        return cls(
+            float(cal["contact_current_a"]),
+            float(cal.get("contact_current_slope_a_per_n", 0.0)),
+            float(cal.get("contact_reference_f1_n", 0.0)),
+            source,
+            float(cal.get("contact_margin", 1.0)),
+            tuple(cal.get("contact_profile_reach_m", ())),
+            tuple(cal.get("contact_profile_f1_n", ())),
+            tuple(tuple(r) for r in cal.get("contact_profile_current_a", ())),
+        )
 
 
 PROFILE_BIN_M = 0.005
@@ -123,7 +133,7 @@ PROFILE_FLOOR_A = 0.02
 
 def profile_bins(pulls_m: Sequence[float], currents_a: Sequence[float], max_reach_m: float) -> list[float]:
     """The largest |current| in each PROFILE_BIN_M bin of pull (and its neighbours, for timing jitter)."""
-    n = int(math.ceil(max_reach_m / PROFILE_BIN_M)) + 1
+    n = math.ceil(max_reach_m / PROFILE_BIN_M) + 1
     peak = np.zeros(n)
     for pull, cur in zip(pulls_m, currents_a, strict=True):
         k = int(np.clip(round(pull / PROFILE_BIN_M), 0, n - 1))
@@ -134,7 +144,7 @@ def profile_bins(pulls_m: Sequence[float], currents_a: Sequence[float], max_reac
 
 
 def coefficients(step: Any, calibration: dict[str, Any]) -> Coefficients:
-    """c0..c2: the step's, else the device's calibration, else the fitted sim defaults (each one on its own)."""
+    """c0..c2: the step's, else the device's calibration, else the fitted sim defaults (each on its own)."""
     defaults = dict(zip(("c0", "c1", "c2"), SIM_FIG3_COEFFS, strict=True))
     values, sources = {}, set()
     for key in ("c0", "c1", "c2"):
@@ -157,8 +167,9 @@ def device_calibration(ctx: MissionContext, device: str) -> dict[str, Any]:
 
 
 def _is_store(calibration: Any) -> bool:
-    return isinstance(calibration, CalibrationStore) or isinstance(getattr(calibration, "__self__", None),
-                                                                    CalibrationStore)
+    return isinstance(calibration, CalibrationStore) or isinstance(
+        getattr(calibration, "__self__", None), CalibrationStore
+    )
 
 
 def threshold(ctx: MissionContext, device: str, step_value: float | None) -> Threshold:
@@ -187,36 +198,47 @@ def target_polar(ctx: MissionContext, device: str, target: Any) -> tuple[float, 
     if target.p_m is not None:
         p, a = float(target.p_m), float(target.alpha_rad)
         return p, a, (p * math.cos(a), p * math.sin(a), 0.0)
-    position = target.position_m if target.position_m is not None else ctx.object_position(device, target.object)
+    position = (
+        target.position_m if target.position_m is not None else ctx.object_position(device, target.object)
+    )
     p, a = polar_in_arm_plane(position)
     return p, a, tuple(float(v) for v in position)
 
 
-def fit_threshold_line(f1_n: Sequence[float], peak_current_a: Sequence[float], margin: float,
-                       profiles: Sequence[Sequence[float]] = ()) -> Threshold:
+def fit_threshold_line(
+    f1_n: Sequence[float],
+    peak_current_a: Sequence[float],
+    margin: float,
+    profiles: Sequence[Sequence[float]] = (),
+) -> Threshold:
     """Threshold from calibration reaches: margin × the largest current, or margin × a line in F1⁰;
     with each run's binned current `profiles`, also the profile threshold (see Threshold)."""
     f1 = np.asarray(f1_n, float)
     peak = np.asarray(peak_current_a, float)
     extra: dict[str, Any] = {}
     if profiles:
-        extra = {"profile_reach_m": tuple(PROFILE_BIN_M * k for k in range(len(profiles[0]))),
-                 "profile_f1_n": tuple(float(v) for v in f1), "profile_current_a": tuple(tuple(r) for r in profiles)}
+        extra = {
+            "profile_reach_m": tuple(PROFILE_BIN_M * k for k in range(len(profiles[0]))),
+            "profile_f1_n": tuple(float(v) for v in f1),
+            "profile_current_a": tuple(tuple(r) for r in profiles),
+        }
     if len(set(np.round(f1, 6))) < 2:
         return Threshold(margin * float(peak.max()), 0.0, float(f1.mean()), "calibration", margin, **extra)
     slope, intercept = np.polyfit(f1, peak, 1)
     # shift the line up so that it covers every run (the largest no-contact current at each F1⁰)
     intercept += float(np.max(peak - (intercept + slope * f1)))
     ref = float(f1.mean())
-    return Threshold(margin * float(intercept + slope * ref), margin * float(slope), ref, "calibration", margin,
-                     **extra)
+    return Threshold(
+        margin * float(intercept + slope * ref), margin * float(slope), ref, "calibration", margin, **extra
+    )
 
 
 def fit_coefficients(samples: Sequence[tuple[float, float, float]]) -> tuple[float, float, float]:
     """Least-squares (c0, c1, c2) of F1⁰ = −c1·p + c2·α + c0 through (p_m, alpha_rad, f1_n) samples."""
     if len(samples) < 3:
-        raise ConfigError(f"fitting c0..c2 needs at least 3 samples, got {len(samples)}",
-                          hint="grasp at more positions")
+        raise ConfigError(
+            f"fitting c0..c2 needs at least 3 samples, got {len(samples)}", hint="grasp at more positions"
+        )
     a = np.array([[1.0, -p, alpha] for p, alpha, _ in samples])
     b = np.array([f for _, _, f in samples])
     (c0, c1, c2), *_ = np.linalg.lstsq(a, b, rcond=None)

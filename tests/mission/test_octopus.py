@@ -1,0 +1,225 @@
+"""The octopus grasp and the contact calibration on the MuJoCo planar arm (LocalFleet, simulated time)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from spirob_fleet.mission.calibration import CalibrationError, CalibrationStore
+from spirob_fleet.mission.engine import MissionEngine
+from spirob_fleet.mission.local import LocalFleet
+from spirob_fleet.mission.strategies.octopus_rule import Coefficients, Threshold, fit_coefficients
+from tests.mission.conftest import DEVICES, mission
+
+ARM = "planar_arm"
+CUP_XY = (0.30, 0.10)
+GRASP = {
+    "type": "octopus_grasp",
+    "device": ARM,
+    "c0": 10.0,
+    "c1": 0.0,
+    "c2": 0.0,
+    "contact_current_a": 0.35,
+    "timeout_s": 40,
+}
+
+
+class LoggingFleet(LocalFleet):
+    """The real local fleet, keeping every cable command it was sent (with the time)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.sent: list[tuple[float, dict[str, Any]]] = []
+
+    def set_cables(self, device: str, commands: list[dict[str, Any]]) -> None:
+        self.sent += [(self.now_s(), dict(c)) for c in commands]
+        super().set_cables(device, commands)
+
+
+def run(
+    steps: list[dict],
+    scene: list[dict] | None = None,
+    store: CalibrationStore | None = None,
+    fleet_cls: type = LocalFleet,
+) -> tuple[Any, Any]:
+    spec = mission(
+        {"type": "activate", "devices": [ARM]}, *steps, **({"scene": {ARM: scene}} if scene else {})
+    )
+    fleet = fleet_cls.from_files([DEVICES / "planar_arm.yaml"])
+    try:
+        result = MissionEngine(spec, fleet, calibration=store.get if store else None).run()
+    finally:
+        fleet.close()
+    return result, fleet
+
+
+def cup(fixed: bool = True) -> dict:
+    return {
+        "kind": "cylinder",
+        "name": "cup",
+        "diameter_m": 0.05,
+        "height_m": 0.1,
+        "position_m": [*CUP_XY, 0.05],
+        "fixed": fixed,
+    }
+
+
+CALIBRATE = {
+    "type": "calibrate_contact",
+    "device": ARM,
+    "runs": 3,
+    "margin": 1.1,
+    "target": {"p_m": 0.3, "alpha_rad": 0.3},
+}
+
+
+@pytest.fixture(scope="module")
+def calibrated(tmp_path_factory) -> tuple[Any, CalibrationStore]:
+    """The calibrate_contact step run once (3 no-contact reaches) into a fresh calibration store."""
+    store = CalibrationStore(tmp_path_factory.mktemp("calibration"))
+    result, _ = run([CALIBRATE], store=store)
+    return result, store
+
+
+@pytest.fixture(scope="module")
+def grasp_run(calibrated) -> tuple[Any, LoggingFleet]:
+    """One full grasp of a 50 mm cylinder held in place (calibrated threshold), every command logged."""
+    step = {k: v for k, v in GRASP.items() if k != "contact_current_a"}
+    return run([{**step, "target": {"object": "cup"}}], [cup()], store=calibrated[1], fleet_cls=LoggingFleet)
+
+
+def phase_times(measured: dict) -> dict[str, float]:
+    return {p["phase"]: p["t_s"] for p in measured["phases"]}
+
+
+def test_grasp_of_a_50mm_cylinder_holds_in_simulation(grasp_run) -> None:
+    result, _ = grasp_run
+    rec = result.records("octopus_grasp")[0]
+    m = rec.measured
+    assert result.outcome == "success", result.reason
+    assert m["grasp_held"] is True and m["hold_contact_fraction"] >= 0.9
+    assert m["hold_contact_force_n"] > 1.0
+    assert m["hold_mean_tension_n"] == pytest.approx(30.0, abs=1.5)
+    assert m["peak_tension_n"]["reach"] >= 29.0
+
+
+def test_contact_is_detected_from_the_current_after_the_real_touch(grasp_run) -> None:
+    m = grasp_run[0].records("octopus_grasp")[0].measured
+    assert m["threshold_from"] == "calibration"
+    assert m["contact_current_a"] > m["contact_threshold_at_contact_a"] > 0.05
+    assert m["reach_peak_current_before_contact_a"] <= m["contact_current_a"]
+    # the scene's ground truth: the arm touched first, the current saw it within half a second
+    assert m["scene_first_touch_s"] <= m["contact_time_s"] <= m["scene_first_touch_s"] + 0.5
+
+
+def test_no_contact_is_detected_without_an_object() -> None:
+    p = math.hypot(*CUP_XY)
+    target = {"p_m": p, "alpha_rad": math.atan2(CUP_XY[1], CUP_XY[0])}
+    result, _ = run([{**GRASP, "contact_current_a": 0.45, "target": target}])
+    rec = result.records("octopus_grasp")[0]
+    assert result.outcome == "failure" and rec.status == "failure"
+    assert "no contact after pulling the reaching cable 13.0 cm" in rec.message
+    assert rec.measured["reach_peak_current_a"] < 0.45
+    assert "contact_current_a" not in rec.measured and rec.measured["final_phase"] == "reaching"
+
+
+def test_phases_happen_in_order_with_the_right_cable_modes(grasp_run) -> None:
+    result, fleet = grasp_run
+    m = result.records("octopus_grasp")[0].measured
+    times = phase_times(m)
+    assert list(times) == ["packing", "reaching", "wrapping", "grasping", "holding"]
+    assert list(times.values()) == sorted(times.values())
+    t0 = result.records("octopus_grasp")[0].started_s
+    assert times["wrapping"] == pytest.approx(m["contact_time_s"], abs=1e-9)
+
+    def sent_in(phase: str, cable: int) -> list[dict]:
+        names = list(times)
+        start = t0 + times[phase]
+        end = t0 + times[names[names.index(phase) + 1]] if phase != names[-1] else math.inf
+        return [c for t, c in fleet.sent if start - 1e-9 <= t < end - 1e-9 and c["cable"] == cable]
+
+    hold, reach = 0, 1
+    assert {(c["mode"], c["setpoint"]) for c in sent_in("packing", hold)} == {("force", 15.0)}
+    assert {c["mode"] for c in sent_in("packing", reach)} == {"force"}
+    assert {(c["mode"], c["setpoint"]) for c in sent_in("reaching", hold)} == {("force", m["f1_n"])}
+    assert {(c["mode"], c["setpoint"]) for c in sent_in("reaching", reach)} == {("speed", -0.02)}
+    wrap_hold = [c["setpoint"] for c in sent_in("wrapping", hold)]
+    assert wrap_hold[0] == pytest.approx(m["f1_n"]) and wrap_hold == sorted(wrap_hold, reverse=True)
+    assert wrap_hold[-1] < 0.1 * m["f1_n"]  # ramped down to (nearly) zero torque
+    assert {c["mode"] for c in sent_in("wrapping", reach)} == {"force"}
+    assert {c["mode"] for c in sent_in("grasping", hold)} == {"relaxed"}
+    assert {(c["mode"], c["setpoint"]) for c in sent_in("grasping", reach)} == {("speed", -0.02)}
+    assert {(c["mode"], c["setpoint"]) for c in sent_in("holding", reach)} == {("force", 30.0)}
+
+
+def test_f1_follows_the_rule_and_the_holding_cable_holds_it() -> None:
+    c0, c1, c2 = 12.0, 10.0, 4.0
+    p, alpha = 0.3, 0.35
+    step = {
+        **GRASP,
+        "c0": c0,
+        "c1": c1,
+        "c2": c2,
+        "target": {"p_m": p, "alpha_rad": alpha},
+        "max_reach_length_m": 0.05,
+    }
+    result, fleet = run([step], fleet_cls=LoggingFleet)
+    m = result.records("octopus_grasp")[0].measured
+    assert m["f1_n"] == pytest.approx(-c1 * p + c2 * alpha + c0) and m["coefficients_from"] == "step"
+    assert ("force", m["f1_n"]) in {(c["mode"], c["setpoint"]) for _, c in fleet.sent if c["cable"] == 0}
+    # the rule itself: coefficients from the calibration when the step has none, floored at 2 N
+    assert Coefficients(14.0, 13.0, 5.0, "paper").f1_n(0.3, 0.5) == pytest.approx(12.6)
+    assert Coefficients(1.0, 13.0, 0.0, "x").f1_n(0.4, 0.0) == 2.0
+    assert fit_coefficients(
+        [(0.2, 0.0, 11.4), (0.3, 0.2, 11.1), (0.4, 0.5, 11.3), (0.3, 0.0, 10.1)]
+    ) == pytest.approx((14.0, 13.0, 5.0))
+
+
+def test_a_missing_threshold_is_a_clear_error(tmp_path: Path) -> None:
+    step = {k: v for k, v in GRASP.items() if k != "contact_current_a"}
+    result, _ = run([{**step, "target": {"object": "cup"}}], [cup()], store=CalibrationStore(tmp_path))
+    rec = result.records("octopus_grasp")[0]
+    assert result.outcome == "failure" and rec.measured["error"] == "ThresholdMissing"
+    assert "no contact-current threshold" in rec.message and rec.duration_s < 0.1
+
+
+def test_calibration_stores_a_threshold_over_the_no_contact_current(calibrated) -> None:
+    result, store = calibrated
+    assert result.outcome == "success", result.reason
+    cal = json.loads(store.path(ARM).read_text())
+    peaks, f1s = cal["contact_runs_peak_current_a"], cal["contact_runs_f1_n"]
+    assert len(peaks) == 3 and all(0.05 < p < 2.0 for p in peaks)
+    assert f1s == sorted(f1s) and f1s[-1] - f1s[0] == pytest.approx(8.0)
+    assert peaks[-1] > peaks[0]  # more holding tension, more reaching current
+    assert cal["contact_current_a"] >= 1.1 * max(peaks) - 1e-9 or cal["contact_current_slope_a_per_n"] > 0
+    threshold = Threshold.from_calibration(cal)
+    for k, f1 in enumerate(f1s):  # every run's no-contact current stays under its threshold
+        for i, current in enumerate(cal["contact_profile_current_a"][k]):
+            assert current < threshold.at(f1, i * 0.005)
+    assert cal["empty_grasp_length_m"] < -0.05  # with nothing in it the arm curls on itself
+    assert rec_message(result).startswith("threshold ")
+
+
+def rec_message(result: Any) -> str:
+    return result.records("calibrate_contact")[0].message
+
+
+def test_calibration_store_writes_atomically_and_rejects_bad_files(tmp_path: Path) -> None:
+    store = CalibrationStore(tmp_path)
+    assert store.get("planar_arm") == {} and store.devices() == []
+    store.update("planar_arm", {"contact_current_a": 0.3})
+    merged = store.update("planar_arm", {"c0": 12.0})
+    assert merged == {"contact_current_a": 0.3, "c0": 12.0} == store.get("planar_arm")
+    assert store.devices() == ["planar_arm"] and not list(tmp_path.glob(".*.tmp"))
+    (tmp_path / "broken.json").write_text("{not json")
+    with pytest.raises(CalibrationError, match="not valid JSON"):
+        store.get("broken")
+    (tmp_path / "listy.json").write_text("[1, 2]")
+    with pytest.raises(CalibrationError, match="expected a JSON object"):
+        store.get("listy")
+    with pytest.raises(CalibrationError, match="bad device name"):
+        store.get("../etc")
