@@ -105,7 +105,10 @@ class DeviceRecorder(ProcessRecorder):
     def flush(self) -> None:
         """Send the buffered telemetry now (one send_columns per field, all cables in it)."""
         states, walls = self._states, self._walls
-        if states and not self._closed:
+        if states and self._closed:
+            self._states, self._walls = [], []
+            raise RecordingError(f"recorder of {self.device} is closed", hint="open a new recorder")
+        if states:
             self._states, self._walls = [], []
             n, n_cables = len(states), len(self._cables)
             k = len(_READING_FIELDS)

@@ -135,6 +135,9 @@ def test_bad_input_is_a_typed_error(tmp_path):
     d.close()
     with pytest.raises(RecordingError, match="closed"):
         d.event("contact", "x", 1.0)
+    with pytest.raises(RecordingError, match="closed"):  # at the first flush after closing
+        for i in range(2000):
+            d.state(arm_state(i * 1e-3), 2.0 + i * 1e-3)
 
 
 def test_mission_steps_measured_and_scene(written_run):
