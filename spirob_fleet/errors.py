@@ -77,12 +77,18 @@ class DeviceFault(CommandError):
     code = "fault"
 
 
+class NotSupported(CommandError):
+    """The device's backend has no such operation (e.g. scene edits on a hardware backend)."""
+
+    code = "not_supported"
+
+
 class DeviceTimeout(SpirobError, TimeoutError):
     """A device, agent or link did not answer in time."""
 
 
 COMMAND_ERRORS: dict[str, type[CommandError]] = {
     cls.code: cls for cls in (CommandError, UnknownDevice, SetpointOutOfRange, LifecycleError,
-                              ReadOnlyDevice, DeviceFault)
+                              ReadOnlyDevice, DeviceFault, NotSupported)
 }
 """Command error classes by their `code`, so an error can cross Zenoh and be raised again."""

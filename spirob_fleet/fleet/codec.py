@@ -22,6 +22,7 @@ from typing import Any
 
 from spirob_fleet.cable.models import CableMode, CableReading, GroupState, Lifecycle
 from spirob_fleet.errors import COMMAND_ERRORS, CommandError, DeviceTimeout
+from spirob_fleet.errors import NotSupported as NotSupported  # re-exported: ops raise codec.NotSupported
 
 LIFECYCLES: tuple[Lifecycle, ...] = tuple(Lifecycle)
 MODES: tuple[CableMode, ...] = tuple(CableMode)
@@ -33,14 +34,8 @@ _VERSION = 1
 _BODY: dict[int, struct.Struct] = {}
 
 
-class NotSupported(CommandError):
-    """The device's backend has no such operation (e.g. scene edits on a hardware backend)."""
-
-    code = "not_supported"
-
-
-FLEET_ERRORS: dict[str, type[CommandError]] = {**COMMAND_ERRORS, NotSupported.code: NotSupported}
-"""Command errors by code, including the fleet's own (ask the lead to move NotSupported to errors.py)."""
+FLEET_ERRORS: dict[str, type[CommandError]] = COMMAND_ERRORS
+"""Command errors by code (`NotSupported` lives in spirob_fleet.errors with the others)."""
 
 
 @dataclass(frozen=True, slots=True)
