@@ -340,7 +340,11 @@ def create(config: DeviceConfig) -> DjiCanGroup:
                  for c in config.cables}
         emulator = MotorEmulator(options.channel, list(loads), loads=loads, seed=options.emulator_seed)
     try:
-        bus = can.Bus(interface=options.interface, channel=options.channel, bitrate=options.bitrate)
+        # only our motors' feedback frames reach this process (in the kernel, where the interface can)
+        filters = [{"can_id": feedback_id(c.motor, c.bus_id), "can_mask": 0x7FF, "extended": False}
+                   for c in config.cables]
+        bus = can.Bus(interface=options.interface, channel=options.channel, bitrate=options.bitrate,
+                      can_filters=filters)
     except (can.CanError, OSError, ValueError, ImportError) as exc:
         if emulator is not None:
             emulator.close()
