@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import threading
 import time
@@ -115,6 +116,10 @@ def test_project_device_files_pass_the_bus_checks() -> None:
         cfg = load_device_file(path)
         dji_can.parse_options(cfg)
         dji_can.check_bus(cfg)
+        for c in cfg.cables:  # each limit is one the motor can reach on its spool (the paper's 100 / 60 N)
+            spec = GM6020 if c.motor == "GM6020" else M2006
+            assert spec.torque_constant_nm_a * spec.max_current_a / c.spool_radius_m >= c.limits.max_tension_n
+            assert spec.max_speed_rpm * 2 * math.pi / 60 * c.spool_radius_m >= c.limits.max_speed_m_s
 
 
 def test_emulate_is_for_the_virtual_bus_only() -> None:
