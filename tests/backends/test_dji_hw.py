@@ -1,7 +1,7 @@
 """Real DJI motors on a real CAN bus; opt-in: SPIROB_HW_CAN=can0 SPIROB_HW_MOTORS=GM6020:1,GM6020:2.
 
-Nothing is driven: the motors are only read, then held where they are for half a second with the
-cables slack-safe (position hold at the present length), then relaxed.
+Nothing is moved: the motors are read, held where they are (position hold at the present length)
+for half a second, then left without torque. Unhook the cables if in doubt.
 """
 
 from __future__ import annotations
