@@ -115,7 +115,7 @@ class SimOptions(_Frozen):
     """The built-in vehicle simulator (`spirob-fleet drone sim`)."""
 
     autopilot: Literal["ardupilot", "px4"] = Field("ardupilot", description="which flight stack it imitates")
-    listen: str = Field("udpin:127.0.0.1:14560", pattern=r"^udp(in|out)?:[^:]+:\d+$")
+    listen: str = Field("udpin:127.0.0.1:14560", pattern=r"^(udp|udpin|udpout|tcpin):[^:]+:\d+$")
     prearm_delay_s: float = Field(
         2.0, ge=0, le=120, description="pre-arm checks fail for this long after boot"
     )
@@ -139,6 +139,8 @@ class SimOptions(_Frozen):
         kind, host, port = self.listen.split(":")
         if kind == "udpout":
             return f"udpin:{host}:{port}"
+        if kind == "tcpin":
+            return f"tcp:{host}:{port}"
         return f"udpout:{host}:{port}"
 
 

@@ -1,7 +1,8 @@
-"""UDP transport of the built-in vehicle: many ground stations at once, each with its own parser.
+"""Transport of the built-in vehicle: many ground stations at once, each with its own parser.
 
 `udpin:HOST:PORT` binds and answers every peer that sent a valid (and, with signing, correctly
-signed) packet; `udpout:HOST:PORT` sends to a listening GCS (as ArduPilot SITL does to 14550).
+signed) packet; `udpout:HOST:PORT` sends to a listening GCS (as ArduPilot SITL does to 14550);
+`tcpin:HOST:PORT` accepts TCP clients (as SITL's serial0 on 5760; a link uses `tcp:HOST:PORT`).
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import os
 import socket
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -18,14 +20,15 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from spirob_fleet.errors import ConfigError
 
 MAX_PEERS = 8
+KINDS = ("udp", "udpin", "udpout", "tcpin")
 
 
-def parse_udp_url(url: str) -> tuple[str, str, int]:
-    """('udpin'|'udpout', host, port) from a URL; ConfigError on anything else."""
+def parse_sim_url(url: str) -> tuple[str, str, int]:
+    """('udpin'|'udpout'|'tcpin', host, port) from a URL; ConfigError on anything else."""
     parts = url.split(":")
-    if len(parts) != 3 or parts[0] not in ("udp", "udpin", "udpout") or not parts[2].isdigit():
+    if len(parts) != 3 or parts[0] not in KINDS or not parts[2].isdigit():
         raise ConfigError(
-            f"vehicle sim address {url!r} is not udpin:HOST:PORT or udpout:HOST:PORT",
+            f"vehicle sim address {url!r} is not udpin:HOST:PORT, udpout:HOST:PORT or tcpin:HOST:PORT",
             hint="e.g. --listen udpin:127.0.0.1:14560",
         )
     kind = "udpin" if parts[0] == "udp" else parts[0]
@@ -33,21 +36,28 @@ def parse_udp_url(url: str) -> tuple[str, str, int]:
 
 
 class SimTransport:
-    """Non-blocking UDP socket plus one MAVLink parser per peer; `send` goes to every accepted peer."""
+    """Non-blocking sockets plus one MAVLink parser per peer; `write` goes to every accepted peer."""
 
     def __init__(
         self, url: str, signing_key: bytes | None, system_id: int = 1, component_id: int = 1
     ) -> None:
-        self.kind, host, port = parse_udp_url(url)
+        self.kind, host, port = parse_sim_url(url)
         self.signing_key = signing_key
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.peers: dict[Any, Any] = {}  # UDP address or TCP socket → its parser
+        self.accepted_peers: set[Any] = set()
+        kind = socket.SOCK_STREAM if self.kind == "tcpin" else socket.SOCK_DGRAM
+        self.sock = socket.socket(socket.AF_INET, kind)
         try:
-            if self.kind == "udpin":
-                self.sock.bind((host, port))
-                self.peers: dict[tuple[str, int], Any] = {}
+            if self.kind == "udpout":
+                self.sock.bind(("127.0.0.1" if host == "127.0.0.1" else "0.0.0.0", 0))
+                self.peers[(host, port)] = self._parser()
+                self.accepted_peers.add((host, port))
             else:
-                self.sock.bind(("0.0.0.0" if host != "127.0.0.1" else "127.0.0.1", 0))
-                self.peers = {(host, port): self._parser()}
+                if kind == socket.SOCK_STREAM:
+                    self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                self.sock.bind((host, port))
+                if self.kind == "tcpin":
+                    self.sock.listen(MAX_PEERS)
         except OSError as exc:
             self.sock.close()
             raise ConfigError(
@@ -65,7 +75,7 @@ class SimTransport:
         mav.signing.secret_key = self.signing_key
         mav.signing.sign_outgoing = True
         mav.signing.link_id = 1
-        mav.signing.timestamp = _signing_now()
+        mav.signing.timestamp = int((time.time() - 1420070400) * 100_000)  # 10 µs units since 2015
 
     def _parser(self) -> Any:
         p = mavlink.MAVLink(None)
@@ -76,7 +86,10 @@ class SimTransport:
         return p
 
     def receive(self) -> Iterator[Any]:
-        """Every message waiting on the socket (rejected and bad ones are counted, not yielded)."""
+        """Every message waiting (rejected and bad ones are counted, not yielded)."""
+        if self.kind == "tcpin":
+            yield from self._receive_tcp()
+            return
         while True:
             try:
                 data, addr = self.sock.recvfrom(65535)
@@ -84,39 +97,68 @@ class SimTransport:
                 return
             except OSError:  # ICMP unreachable from a departed peer
                 continue
-            parser = self.peers.get(addr)
-            new = parser is None
-            if new:
-                parser = self._parser()
+            yield from self._parse(addr, data)
+
+    def _receive_tcp(self) -> Iterator[Any]:
+        with contextlib.suppress(BlockingIOError, InterruptedError):
+            while len(self.peers) < MAX_PEERS:
+                client, _ = self.sock.accept()
+                client.setblocking(False)
+                self.peers[client] = self._parser()
+        for client in list(self.peers):
             try:
-                msgs = parser.parse_buffer(data) or []
-            except mavlink.MAVError:
-                msgs = []
-            for m in msgs:
-                if m.get_type() == "BAD_DATA":
-                    self.rejected += 1
-                    continue
-                self.accepted += 1
-                if new:
-                    if len(self.peers) >= MAX_PEERS:
-                        self.peers.pop(next(iter(self.peers)))
-                    self.peers[addr] = parser
-                    new = False
-                yield m
+                data = client.recv(65535)
+            except (BlockingIOError, InterruptedError):
+                continue
+            except OSError:
+                data = b""
+            if not data:  # closed by the client
+                self._drop(client)
+                continue
+            yield from self._parse(client, data)
+
+    def _drop(self, peer: Any) -> None:
+        self.peers.pop(peer, None)
+        self.accepted_peers.discard(peer)
+        if isinstance(peer, socket.socket):
+            peer.close()
+
+    def _parse(self, peer: Any, data: bytes) -> Iterator[Any]:
+        parser = self.peers.get(peer)
+        if parser is None:
+            parser = self.peers[peer] = self._parser()
+            if len(self.peers) > 4 * MAX_PEERS:  # forget the oldest, never-accepted ones first
+                unproven = [p for p in self.peers if p not in self.accepted_peers and p != peer]
+                self._drop((unproven or [p for p in self.peers if p != peer])[0])
+        try:
+            msgs = parser.parse_buffer(data) or []
+        except mavlink.MAVError:
+            msgs = []
+        for m in msgs:
+            if m.get_type() == "BAD_DATA":
+                self.rejected += 1
+                continue
+            self.accepted += 1
+            self.accepted_peers.add(peer)  # answered only once it sent something valid (and signed)
+            yield m
 
     def write(self, buf: bytes) -> None:
-        """Send one packed message to every peer (`self.mav.<msg>_send(...)` calls this)."""
-        for addr in list(self.peers):
-            with contextlib.suppress(OSError):
-                self.sock.sendto(buf, addr)
+        """Send one packed message to every accepted peer (`self.mav.<msg>_send(...)` calls this)."""
+        for peer in list(self.accepted_peers):
+            try:
+                if isinstance(peer, socket.socket):
+                    peer.send(buf)
+                else:
+                    self.sock.sendto(buf, peer)
+            except (BlockingIOError, InterruptedError):
+                pass  # a slow TCP reader loses this message, like a full radio buffer
+            except OSError:
+                if isinstance(peer, socket.socket):
+                    self._drop(peer)
 
     def close(self) -> None:
-        """Close the socket."""
+        """Close every socket."""
+        for peer in list(self.peers):
+            if isinstance(peer, socket.socket):
+                peer.close()
         self.sock.close()
-
-
-def _signing_now() -> int:
-    """MAVLink signing timestamp: 10 µs units since 2015-01-01."""
-    import time
-
-    return int((time.time() - 1420070400) * 100_000)

@@ -31,6 +31,16 @@ class SimProcess:
     listen: str
     log_path: Path
 
+    def wait_ready(self, timeout_s: float = 20.0) -> None:
+        """Block until the sim has printed its start line (its socket is bound by then)."""
+        import time
+
+        deadline = time.monotonic() + timeout_s
+        while "vehicle sim" not in self.log():
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                raise RuntimeError(f"vehicle sim did not start: {self.log()}")
+            time.sleep(0.05)
+
     def log(self) -> str:
         """Everything the sim wrote to stderr so far."""
         return self.log_path.read_text(encoding="utf-8", errors="replace")
@@ -41,10 +51,12 @@ def vehicle_sim(tmp_path: Path) -> Iterator:
     """Factory: start a vehicle sim process with extra CLI args; every one is killed at teardown."""
     started: list[SimProcess] = []
 
-    def start(*args: str, udpout: bool = False, port: int | None = None) -> SimProcess:
+    def start(*args: str, udpout: bool = False, tcp: bool = False, port: int | None = None) -> SimProcess:
         port = port or free_udp_port()
         listen = f"udpout:127.0.0.1:{port}" if udpout else f"udpin:127.0.0.1:{port}"
         url = f"udpin:127.0.0.1:{port}" if udpout else f"udpout:127.0.0.1:{port}"
+        if tcp:
+            listen, url = f"tcpin:127.0.0.1:{port}", f"tcp:127.0.0.1:{port}"
         log_path = tmp_path / f"sim_{port}.log"
         with log_path.open("w") as log:
             proc = subprocess.Popen(

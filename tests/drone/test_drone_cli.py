@@ -24,7 +24,7 @@ def test_status_and_fly_against_the_sim(vehicle_sim, capsys):
 def test_bad_cli_input_is_a_clear_error(capsys, tmp_path):
     assert main(["drone", "fly", "--url", "udpout:127.0.0.1:9", "goto:1,2"]) == 2
     assert "fly step 'goto:1,2' is not understood" in capsys.readouterr().err
-    assert main(["drone", "sim", "--listen", "tcp:127.0.0.1:5760", "--duration", "0.1"]) == 2
+    assert main(["drone", "sim", "--listen", "serial:/dev/ttyS0", "--duration", "0.1"]) == 2
     assert "listen" in capsys.readouterr().err
     assert main(["drone", "status"]) == 2
     assert "--device" in capsys.readouterr().err

@@ -75,6 +75,7 @@ def test_signing_key_from_a_file_or_an_env_var(tmp_path, monkeypatch):
 def test_sim_listen_address_maps_to_the_link_url():
     assert SimOptions(listen="udpin:127.0.0.1:15000").link_url() == "udpout:127.0.0.1:15000"
     assert SimOptions(listen="udpout:127.0.0.1:14550").link_url() == "udpin:127.0.0.1:14550"
+    assert SimOptions(listen="tcpin:127.0.0.1:5760").link_url() == "tcp:127.0.0.1:5760"
 
 
 def test_ardupilot_and_px4_modes_map_to_the_same_names():
