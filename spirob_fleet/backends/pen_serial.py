@@ -14,14 +14,17 @@ Without hardware, `backends.pen_serial: {emulate: true}` reads our emulator (pen
 hand squeezing the sliders in turn) through a pseudo-terminal.
 
 Cable K's length is `m_per_mm · (sK_mm − zero_mm)`. A stream silent for `timeout_s`, or
-`max_bad_lines` malformed lines in a row, puts the device in fault, quoting the last line.
+`max_bad_lines` malformed lines in a row, puts the device in fault, quoting the last line. A
+port that disappears (USB pulled out) is a fault too; it is reopened every 0.5 s, so once the
+gripper is back (give a stable path such as /dev/serial/by-id/…) the fault can be reset.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -39,6 +42,7 @@ if TYPE_CHECKING:
 PROTOCOL_VERSION = 1
 DEVICE_NAME = "spirob-pen"
 MAX_LINE_BYTES = 256
+REOPEN_EVERY_S = 0.5
 
 
 class PenProtocolError(ValueError):
@@ -137,10 +141,13 @@ class PenSerialGroup(CableGroupBase):
     """The micro gripper's cables as a read-only cable group."""
 
     def __init__(self, config: DeviceConfig, port: serial.SerialBase, options: PenSerialOptions, *,
+                 reopen: Callable[[], serial.SerialBase] | None = None,
                  emulator: PenEmulator | None = None) -> None:
         super().__init__(config.group_info())
-        self._port, self._options, self._emulator = port, options, emulator
+        self._port: serial.SerialBase | None = port
+        self._options, self._emulator, self._reopen = options, emulator, reopen
         self._port_name = port.port or "?"
+        self._reopen_s = -math.inf
         n = len(config.cables)
         self._lengths_m = [math.nan] * n
         self._speeds_m_s = [math.nan] * n
@@ -164,9 +171,17 @@ class PenSerialGroup(CableGroupBase):
     def _advance(self, now_s: float) -> None:
         if self._last_good_s is None:
             self._last_good_s = now_s  # the first poll starts the silence clock
+        if self._port is None:
+            self._try_reopen(now_s)
+        port = self._port
+        if port is None:
+            return
         try:
-            chunk = self._port.read(4096)
+            chunk = port.read(4096)
         except (serial.SerialException, OSError) as exc:
+            with contextlib.suppress(serial.SerialException, OSError):
+                port.close()
+            self._port, self._reopen_s = None, now_s
             self._fail(f"serial port {self._port_name} lost: {exc}")
             return
         self._buffer += chunk
@@ -185,6 +200,15 @@ class PenSerialGroup(CableGroupBase):
                              f"{(now_s - self._last_good_s) * 1000:.0f} ms (last line: {quoted!r})")
         if self._problem is not None:
             self._fail(self._problem)
+
+    def _try_reopen(self, now_s: float) -> None:
+        """A lost port (USB pulled out) is reopened every REOPEN_EVERY_S, e.g. when it comes back."""
+        if self._reopen is None or now_s - self._reopen_s < REOPEN_EVERY_S:
+            return
+        self._reopen_s = now_s
+        with contextlib.suppress(serial.SerialException, OSError, ValueError):
+            self._port = self._reopen()
+            self._buffer, self._synced = b"", False
 
     def _take(self, line: bytes, now_s: float) -> None:
         if not line.strip():
@@ -245,7 +269,8 @@ class PenSerialGroup(CableGroupBase):
                           device=self._info.device, hint="check the gripper's USB cable and firmware")
 
     def _on_close(self) -> None:
-        self._port.close()
+        if self._port is not None:
+            self._port.close()
         if self._emulator is not None:
             self._emulator.close()
 
@@ -280,4 +305,5 @@ def create(config: DeviceConfig) -> PenSerialGroup:
             emulator.close()
         raise ConfigError(f"device {config.name!r}: cannot open {port_name}: {exc}",
                           hint="is the gripper plugged in? (ls /dev/ttyACM* /dev/ttyUSB*)") from None
-    return PenSerialGroup(config, port, options, emulator=emulator)
+    return PenSerialGroup(config, port, options, emulator=emulator,
+                          reopen=lambda: serial.Serial(port_name, options.baudrate, timeout=0))

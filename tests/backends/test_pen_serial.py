@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -20,7 +21,7 @@ from spirob_fleet.backends.pen_serial import (
     parse_line,
 )
 from spirob_fleet.cable import GroupState, Lifecycle
-from spirob_fleet.device_config import DeviceConfig
+from spirob_fleet.device_config import DeviceConfig, load_device_file
 from spirob_fleet.errors import ConfigError
 
 
@@ -216,10 +217,6 @@ def test_emulated_pen_from_its_file_alone_squeezes_the_sliders() -> None:
 
 
 def test_project_device_files_parse() -> None:
-    from pathlib import Path
-
-    from spirob_fleet.device_config import load_device_file
-
     devices = Path(__file__).resolve().parents[2] / "devices"
     files = [p for p in sorted(devices.glob("*.yaml")) if "pen_serial" in p.read_text()]
     if not files:
@@ -228,3 +225,30 @@ def test_project_device_files_parse() -> None:
         cfg = load_device_file(path)
         assert cfg.read_only, path
         pen_serial.parse_options(cfg)
+
+
+def test_unplugged_port_is_a_fault_and_a_replugged_one_is_read_again(tmp_path: Path) -> None:
+    link = tmp_path / "usb-spirob-pen"  # a stable name, as udev's /dev/serial/by-id/… links
+    first = PenEmulator(n_sliders=2)
+    link.symlink_to(first.port)
+    group = pen_serial.create(pen_config(str(link)))
+    second = None
+    try:
+        run(group, 0.05)
+        first.close()  # the pty's other end goes away, as a USB gripper pulled out
+        state = run(group, 0.3)
+        assert state.lifecycle is Lifecycle.FAULT
+        assert f"serial port {link} lost" in state.fault
+        second = PenEmulator(n_sliders=2)
+        second.set_sliders([3.0, 0.0])
+        link.unlink()
+        link.symlink_to(second.port)
+        run(group, 0.8)  # reopened within 0.5 s, then samples again
+        group.reset_fault()
+        state = run(group, 0.05)
+        assert state.lifecycle is Lifecycle.INACTIVE
+        assert state.cables[0].length_m == pytest.approx(-0.003)
+    finally:
+        group.close()
+        if second is not None:
+            second.close()
