@@ -125,6 +125,13 @@ class SimCableGroup(CableGroupBase):
         if behind > MAX_CATCH_UP_S:
             self._epoch_s += behind - MAX_CATCH_UP_S
         self.world.step_until(now_s - self._epoch_s)
+        unstable = self.world.instability()
+        if unstable is not None and self._fault is None:
+            self._fail(unstable)
+
+    def _check_fault_cleared(self) -> None:
+        if self.world.instability() is not None:
+            self.world.clear_instability()
 
     def _stamp_s(self) -> float:
         return (self._epoch_s or 0.0) + self.world.time_s

@@ -52,6 +52,7 @@ class World:
         self._mount_id = -1 if parts.mount is None else int(self.model.body(parts.mount).mocapid[0])
         self.drives: list[CableDrive] = []
         self.bindings: list[Any] = []  # things with rebind(model, data) that are not stepped
+        self._bad_qacc_seen = 0
         self._objects: dict[str, Any] = {}
         self._object_geoms: dict[str, frozenset[int]] = {}
         mujoco.mj_forward(self.model, self.data)
@@ -98,6 +99,21 @@ class World:
                     sleep(ahead)
         wall = clock() - start_wall
         return (self.time_s - start_sim) / wall if wall > 0 else float("inf")
+
+    def instability(self) -> str | None:
+        """Why the physics went unstable since the last clear (MuJoCo reset the state), or None."""
+        if self._bad_count() > self._bad_qacc_seen:
+            return (f"simulation unstable at t = {self.time_s:.3f} s (NaN or huge position, velocity or "
+                    f"acceleration); MuJoCo reset the model to its start pose")
+        return None
+
+    def _bad_count(self) -> int:
+        w, kinds = self.data.warning, mujoco.mjtWarning
+        return sum(w[k].number for k in (kinds.mjWARN_BADQPOS, kinds.mjWARN_BADQVEL, kinds.mjWARN_BADQACC))
+
+    def clear_instability(self) -> None:
+        """Acknowledge the instabilities seen so far."""
+        self._bad_qacc_seen = self._bad_count()
 
     # --- mount --------------------------------------------------------------------------------
     def set_mount_pose(self, position_m: Sequence[float], quat_wxyz: Sequence[float]) -> None:
@@ -210,6 +226,7 @@ class World:
     def _recompile(self) -> None:
         self.model, self.data = self.spec.recompile(self.model, self.data)
         self._resolve()
+        self._bad_qacc_seen = min(self._bad_qacc_seen, self._bad_count())
         for bound in (*self.drives, *self.bindings):
             bound.rebind(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)
