@@ -1,8 +1,8 @@
 """The `calibrate_contact` step: reach with nothing to touch, set the contact-current threshold.
 
-After the last run it also makes an empty grasp (the reaching cable pulled to the grasp tension
-with nothing in the arm) and stores the reaching cable's length there: a grasp that ends that
-curled has nothing in it.
+After the last run (and a relax) it also makes an empty grasp (the reaching cable pulled to the
+grasp tension, the holding cable relaxed, nothing in the arm) and stores the reaching cable's
+length there: a grasp that ends that curled has nothing in it.
 
 Each run relaxes the arm (RELAX_S), packs it, and reaches as the octopus grasp does (holding cable
 in force mode at F1⁰, reaching cable pulled at constant speed) until the reaching cable has been
@@ -120,7 +120,7 @@ class CalibrateContactBehaviour(Behaviour):
         in_phase_s = ctx.now_s() - self.phase_started_s
         if self.phase == "relax":
             if in_phase_s >= RELAX_S:
-                self._begin(ctx, "packing")
+                self._begin(ctx, "empty_grasp" if self.run >= self.step.runs else "packing")
         elif self.phase == "empty_grasp":
             pulled_m = self.start_length_m - reach.length_m
             if reach.tension_n >= grasp.DEFAULT_GRASP_TENSION_N or pulled_m > 2 * grasp.MAX_GRASP_PULL_M:
@@ -143,7 +143,7 @@ class CalibrateContactBehaviour(Behaviour):
                     f"F1⁰ = {self.f1s[self.run]:.1f} N, largest current {self._peak:.3f} A"
                 )
                 self.run += 1
-                self._begin(ctx, "empty_grasp" if self.run >= self.step.runs else "relax")
+                self._begin(ctx, "relax")
         return Status.RUNNING
 
     def _finish(self, ctx: MissionContext) -> Status:
