@@ -32,7 +32,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     sim = dsub.add_parser("sim", help="run the built-in MAVLink vehicle (an ArduPilot copter) in real time")
     _device_arg(sim)
-    sim.add_argument("--listen", help="udpin:HOST:PORT (a GCS connects) or udpout:HOST:PORT (like SITL)")
+    sim.add_argument(
+        "--listen",
+        help="udpin:HOST:PORT (a GCS connects), udpout:HOST:PORT (like SITL), tcpin:HOST:PORT or pty",
+    )
     sim.add_argument("--autopilot", choices=("ardupilot", "px4"), help="which flight stack to imitate")
     sim.add_argument("--prearm-delay", type=float, dest="prearm_delay_s", help="seconds of failing pre-arm")
     sim.add_argument("--time-scale", type=float, dest="time_scale", help="simulated seconds per wall second")
@@ -158,6 +161,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
             subscribe_payload(session, FleetKeys(args.fleet), name, sim.set_payload, sim.log)
         signed = "signed" if key else "unsigned"
+        if sim.transport.serial_device:
+            print(f"vehicle sim serial device {sim.transport.serial_device}", file=sys.stderr, flush=True)
         print(
             f"vehicle sim {name!r} on {opts.listen} ({signed}, prearm {opts.prearm_delay_s} s, "
             f"x{opts.time_scale} real time, {opts.rate_hz:.0f} Hz)",

@@ -115,7 +115,7 @@ class SimOptions(_Frozen):
     """The built-in vehicle simulator (`spirob-fleet drone sim`)."""
 
     autopilot: Literal["ardupilot", "px4"] = Field("ardupilot", description="which flight stack it imitates")
-    listen: str = Field("udpin:127.0.0.1:14560", pattern=r"^(udp|udpin|udpout|tcpin):[^:]+:\d+$")
+    listen: str = Field("udpin:127.0.0.1:14560", pattern=r"^((udp|udpin|udpout|tcpin):[^:]+:\d+|pty)$")
     prearm_delay_s: float = Field(
         2.0, ge=0, le=120, description="pre-arm checks fail for this long after boot"
     )
@@ -136,6 +136,11 @@ class SimOptions(_Frozen):
 
     def link_url(self) -> str:
         """The URL the link uses to reach this simulator (the other side of `listen`)."""
+        if self.listen == "pty":
+            raise ConfigError(
+                "a pty sim's device path is only known once it runs",
+                hint="read it from the sim's start line ('serial device /dev/pts/N')",
+            )
         kind, host, port = self.listen.split(":")
         if kind == "udpout":
             return f"udpin:{host}:{port}"

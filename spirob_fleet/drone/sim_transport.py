@@ -24,11 +24,13 @@ KINDS = ("udp", "udpin", "udpout", "tcpin")
 
 
 def parse_sim_url(url: str) -> tuple[str, str, int]:
-    """('udpin'|'udpout'|'tcpin', host, port) from a URL; ConfigError on anything else."""
+    """('udpin'|'udpout'|'tcpin'|'pty', host, port) from a URL; ConfigError on anything else."""
+    if url == "pty":
+        return "pty", "", 0
     parts = url.split(":")
     if len(parts) != 3 or parts[0] not in KINDS or not parts[2].isdigit():
         raise ConfigError(
-            f"vehicle sim address {url!r} is not udpin:HOST:PORT, udpout:HOST:PORT or tcpin:HOST:PORT",
+            f"vehicle sim address {url!r} is not udpin:HOST:PORT, udpout:HOST:PORT, tcpin:HOST:PORT or pty",
             hint="e.g. --listen udpin:127.0.0.1:14560",
         )
     kind = "udpin" if parts[0] == "udp" else parts[0]
@@ -43,8 +45,14 @@ class SimTransport:
     ) -> None:
         self.kind, host, port = parse_sim_url(url)
         self.signing_key = signing_key
-        self.peers: dict[Any, Any] = {}  # UDP address or TCP socket → its parser
+        self.peers: dict[Any, Any] = {}  # UDP address, TCP socket or "pty" → its parser
         self.accepted_peers: set[Any] = set()
+        self.serial_device: str | None = None
+        self.rejected = 0
+        self.accepted = 0
+        if self.kind == "pty":
+            self._open_pty()
+            return
         kind = socket.SOCK_STREAM if self.kind == "tcpin" else socket.SOCK_DGRAM
         self.sock = socket.socket(socket.AF_INET, kind)
         try:
@@ -65,11 +73,27 @@ class SimTransport:
                 hint="is another vehicle (or SITL) already using that port?",
             ) from None
         self.sock.setblocking(False)
+        self._make_encoder(system_id, component_id)
+
+    def _make_encoder(self, system_id: int = 1, component_id: int = 1) -> None:
         self.mav = mavlink.MAVLink(self, srcSystem=system_id, srcComponent=component_id)  # writes via write()
-        if signing_key is not None:
+        if self.signing_key is not None:
             self._setup_signing(self.mav)
-        self.rejected = 0
-        self.accepted = 0
+
+    def _open_pty(self) -> None:
+        """A pseudo-terminal: the link opens `serial_device` as it would a USB autopilot (/dev/ttyACM0)."""
+        import pty
+        import tty
+
+        self.master_fd, slave_fd = pty.openpty()
+        tty.setraw(slave_fd)
+        self._slave_fd = slave_fd  # kept open so the master never sees a hang-up between link sessions
+        self.serial_device = os.ttyname(slave_fd)
+        os.set_blocking(self.master_fd, False)
+        self.sock = None  # type: ignore[assignment]
+        self.peers["pty"] = self._parser()
+        self.accepted_peers.add("pty")
+        self._make_encoder()
 
     def _setup_signing(self, mav: Any) -> None:
         mav.signing.secret_key = self.signing_key
@@ -90,6 +114,15 @@ class SimTransport:
         if self.kind == "tcpin":
             yield from self._receive_tcp()
             return
+        if self.kind == "pty":
+            while True:
+                try:
+                    data = os.read(self.master_fd, 65535)
+                except (BlockingIOError, InterruptedError, OSError):
+                    return
+                if not data:
+                    return
+                yield from self._parse("pty", data)
         while True:
             try:
                 data, addr = self.sock.recvfrom(65535)
@@ -144,6 +177,10 @@ class SimTransport:
 
     def write(self, buf: bytes) -> None:
         """Send one packed message to every accepted peer (`self.mav.<msg>_send(...)` calls this)."""
+        if self.kind == "pty":
+            with contextlib.suppress(OSError):  # BlockingIOError: nobody reads, the buffer is full
+                os.write(self.master_fd, buf)
+            return
         for peer in list(self.accepted_peers):
             try:
                 if isinstance(peer, socket.socket):
@@ -157,7 +194,11 @@ class SimTransport:
                     self._drop(peer)
 
     def close(self) -> None:
-        """Close every socket."""
+        """Close every socket (or the pty)."""
+        if self.kind == "pty":
+            os.close(self.master_fd)
+            os.close(self._slave_fd)
+            return
         for peer in list(self.peers):
             if isinstance(peer, socket.socket):
                 peer.close()

@@ -51,12 +51,16 @@ def vehicle_sim(tmp_path: Path) -> Iterator:
     """Factory: start a vehicle sim process with extra CLI args; every one is killed at teardown."""
     started: list[SimProcess] = []
 
-    def start(*args: str, udpout: bool = False, tcp: bool = False, port: int | None = None) -> SimProcess:
+    def start(
+        *args: str, udpout: bool = False, tcp: bool = False, pty: bool = False, port: int | None = None
+    ) -> SimProcess:
         port = port or free_udp_port()
         listen = f"udpout:127.0.0.1:{port}" if udpout else f"udpin:127.0.0.1:{port}"
         url = f"udpin:127.0.0.1:{port}" if udpout else f"udpout:127.0.0.1:{port}"
         if tcp:
             listen, url = f"tcpin:127.0.0.1:{port}", f"tcp:127.0.0.1:{port}"
+        if pty:
+            listen, url = "pty", ""  # the device path is read from the sim's start line
         log_path = tmp_path / f"sim_{port}.log"
         with log_path.open("w") as log:
             proc = subprocess.Popen(
@@ -67,6 +71,11 @@ def vehicle_sim(tmp_path: Path) -> Iterator:
             )
         sim = SimProcess(proc, url, listen, log_path)
         started.append(sim)
+        if pty:
+            import re
+
+            sim.wait_ready()
+            sim.url = re.search(r"serial device (\S+)", sim.log()).group(1)
         return sim
 
     try:

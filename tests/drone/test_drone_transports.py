@@ -1,4 +1,4 @@
-"""DroneLink over TCP (as ArduPilot SITL's 5760 without MAVProxy), signed."""
+"""DroneLink over TCP (as SITL's 5760 without MAVProxy), signed, and over a serial device (a pty)."""
 
 from __future__ import annotations
 
@@ -17,5 +17,16 @@ def test_signed_link_over_tcp_arms_and_disarms(vehicle_sim, tmp_path):
         assert link.url.startswith("tcp:") and link.state().autopilot == "ardupilot"
         link.wait_for(lambda s: False, 0.3)
         link.set_mode("guided")
+        assert link.arm().armed
+        assert not link.disarm().armed
+
+
+def test_link_over_a_serial_device_a_pty(vehicle_sim):
+    sim = vehicle_sim("--prearm-delay", "0.2", pty=True)
+    assert sim.url.startswith("/dev/")
+    with DroneLink(sim.url, LinkOptions(connect_timeout_s=20), baud=115200) as link:
+        assert link.state().autopilot == "ardupilot"
+        link.wait_for(lambda s: False, 0.3)
+        assert link.set_mode("guided").mode == "guided"
         assert link.arm().armed
         assert not link.disarm().armed
