@@ -6,8 +6,12 @@ sits at x = −length_m(i) in unit i+1's frame and bends about its base-side joi
 the convex hull of the unit's outline — the half outline mirrored about the axis and extruded to
 the unit's depth (2 cables), or revolved about the axis in 8 steps (3 cables: a rotated profile
 whose octagonal section stands in for the paper's cut, square-ish cross-section). Joints: one
-hinge about z (2 cables) or two hinges about y and z (3 cables), limited to ±max_bend_rad (the
-units touch there; neighbours do not collide otherwise, MuJoCo filters parent–child contacts).
+hinge about z (2 cables) limited to ±max_bend_rad, or a ball (3 cables) whose cone limit is
+max_bend_rad in any direction — the revolved units touch at the same bend whichever way they bend;
+two independent hinges would allow 42° diagonally, and a pulled cable then buckles the arm into a
+sideways zigzag at those corners. The ball's spring is isotropic, so twist about the axis gets the
+bending stiffness (the elastic axis' torsional stiffness G·J/ℓ is 2/3 of it for TPU; ignored).
+Neighbours do not collide otherwise (MuJoCo filters parent–child contacts).
 Cables: spatial tendons through a site at each hole, knotted on the tip unit and leaving the base
 through an exit site on the root, each with a motor actuator (force on the tendon, negative
 pulls).
@@ -144,15 +148,17 @@ def add_arm(spec: mujoco.MjSpec, design, prefix: str, parent: mujoco.MjsBody,
         body = holder.add_body(name=body_names[i], pos=[-u.length_m, 0.0, 0.0])
         if i < n - 1:
             el = elastics[i]
-            axes = ([0, 0, 1],) if n_cables == 2 else ([0, 1, 0], [0, 0, 1])
-            for k, axis in enumerate(axes):
-                body.add_joint(name=f"{prefix}j{i}_{k}", type=mujoco.mjtJoint.mjJNT_HINGE,
-                               pos=[u.length_m, 0.0, 0.0], axis=axis, stiffness=el.stiffness_nm_rad,
-                               damping=el.damping_nms_rad, armature=el.armature_kg_m2,
-                               range=[-u.max_bend_rad, u.max_bend_rad],
-                               limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                               solref_limit=contact_solref(options.substeps),
-                               solimp_limit=contact_solimp(options.scale))
+            common = {"pos": [u.length_m, 0.0, 0.0], "stiffness": el.stiffness_nm_rad,
+                      "damping": el.damping_nms_rad, "armature": el.armature_kg_m2,
+                      "limited": mujoco.mjtLimited.mjLIMITED_TRUE,
+                      "solref_limit": contact_solref(options.substeps),
+                      "solimp_limit": contact_solimp(options.scale)}
+            if n_cables == 2:
+                body.add_joint(name=f"{prefix}j{i}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
+                               range=[-u.max_bend_rad, u.max_bend_rad], **common)
+            else:  # a ball whose cone limit is where the revolved units touch, in any direction
+                body.add_joint(name=f"{prefix}j{i}", type=mujoco.mjtJoint.mjJNT_BALL,
+                               range=[0.0, u.max_bend_rad], **common)
         mesh = spec.add_mesh(name=f"{prefix}m{i}")
         mesh.uservert = _unit_vertices(u, n_cables).ravel().tolist()
         body.add_geom(name=f"{prefix}g{i}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh.name,
