@@ -1,0 +1,233 @@
+"""Array pick cycle of the multi-SpiRob gripper on a rigid arm (the paper's Figure 6B).
+
+Phases, each timed: *approach* (the mount above the object, gripper open), *descend* (to
+`grasp_height_m` above the object), *curl* (the grasping group pulled in by `CURL_PULL_M`, its
+tension capped at `curl_tension_n`: the arms bend in around the object and entangle with it),
+*lift* (the mount up to `lift_height_m` above where the object was), *check* (after `settle_s`: the
+hold — the object rose with the gripper and the grasping cable is loaded), *carry* (to `carry_to_m`,
+if given), *release* (the grasping group relaxed, the opening group pulled with
+`release_tension_n`: the arms open and let go). The hold check decides the step: a failed check
+releases and fails.
+
+Cable groups. In the simulation (spirob_fleet.sim.scenes, gripper) cable 0 of each arm faces
+outwards and cables 1–2 inwards: pulling the *outer* group curls every arm outwards, away from the
+object, which opens the gripper; pulling the *inner* group bends the arms in, around the object.
+So here the inner group grasps and the outer group opens (`GRASP_GROUP`, `OPEN_GROUP`).
+
+Heights are of the mount's flange above the object's reported position (its pose origin: the base
+of a tree or pot, the centre of a ball). The object's position comes from the scene (simulation) or
+a perception source; its motion is the hold check's evidence.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from spirob_fleet.mission.behaviour import Behaviour, Status
+from spirob_fleet.mission.build import register_leaf
+from spirob_fleet.mission.context import MissionContext, MissionError
+from spirob_fleet.mission.port import cable_index
+
+GRASP_GROUP = "inner"
+"""The device cable that bends the arms in around the object (see the module's docstring)."""
+OPEN_GROUP = "outer"
+"""The device cable that curls the arms outwards, opening the gripper."""
+CURL_PULL_M = 0.03
+"""How far the grasping cable is pulled in (position mode) unless its tension reaches curl_tension_n."""
+CURL_TIME_S = 1.2
+"""Time the curl is given before lifting (the arms wrap and settle)."""
+LIFT_SPEED_M_S = 0.1
+"""Mount speed while lifting (slower than the approach: the entangled object must follow)."""
+HOLD_RISE_FRACTION = 0.5
+"""Held: the object rose by at least this fraction of the mount's lift …"""
+HOLD_MIN_TENSION_N = 2.0
+"""… and the grasping cable still carries at least this tension."""
+RELEASE_TIME_S = 1.5
+"""Time given to the open for the object to leave the arms."""
+POSITION_TOLERANCE_M = 0.005
+"""A mount move is done when the mount has stopped within this distance of its target."""
+
+
+class ArrayPickBehaviour(Behaviour):
+    """`array_pick`: approach → descend → curl → lift → check → carry → release."""
+
+    def start(self, ctx: MissionContext) -> None:
+        step = self.step
+        ctx.drive(step.gripper)
+        ctx.drive(step.mount)
+        names = ctx.fleet.cable_names(step.gripper)
+        try:
+            self.grasp_i, self.open_i = cable_index(names, GRASP_GROUP), cable_index(names, OPEN_GROUP)
+        except KeyError as exc:
+            raise MissionError(f"{step.gripper}: {exc.args[0]}",
+                               hint=f"an array gripper has cables {GRASP_GROUP!r} and {OPEN_GROUP!r}",
+                               ) from None
+        self.grasp, self.open = names[self.grasp_i], names[self.open_i]
+        self.object_start = ctx.object_position(step.gripper, step.object)
+        x, y, z = self.object_start
+        self.targets = {
+            "approach": (x, y, z + step.approach_height_m),
+            "descend": (x, y, z + step.grasp_height_m),
+            "lift": (x, y, z + step.lift_height_m),
+        }
+        if step.carry_to_m is not None:
+            self.targets["carry"] = tuple(float(v) for v in step.carry_to_m)
+        self.phase_s: dict[str, float] = {}
+        self.peak_grasp_tension_n = 0.0
+        self.capped = False
+        self.held: bool | None = None
+        self._open_gripper(ctx)
+        self._enter(ctx, "approach")
+
+    resume = start  # after a pause: start the cycle again from the approach (the object may have moved)
+
+    # --- phases ------------------------------------------------------------------------------------
+    def _open_gripper(self, ctx: MissionContext) -> None:
+        ctx.fleet.set_cables(self.step.gripper, [
+            {"cable": self.grasp, "mode": "relaxed", "setpoint": 0.0},
+            {"cable": self.open, "mode": "relaxed", "setpoint": 0.0},
+        ])
+
+    def _enter(self, ctx: MissionContext, phase: str) -> None:
+        step, fleet = self.step, ctx.fleet
+        self.phase, self.phase_started_s = phase, ctx.now_s()
+        if phase in self.targets:
+            speed = LIFT_SPEED_M_S if phase == "lift" else step.mount_speed_m_s
+            fleet.move(step.mount, list(self.targets[phase]), min(speed, step.mount_speed_m_s))
+        elif phase == "curl":
+            length = fleet.state(step.gripper).cables[self.grasp_i].length_m
+            fleet.set_cables(step.gripper, [
+                {"cable": self.grasp, "mode": "position", "setpoint": length - CURL_PULL_M},
+                {"cable": self.open, "mode": "relaxed", "setpoint": 0.0},
+            ])
+        elif phase == "release":
+            fleet.set_cables(step.gripper, [
+                {"cable": self.grasp, "mode": "relaxed", "setpoint": 0.0},
+                {"cable": self.open, "mode": "force", "setpoint": step.release_tension_n},
+            ])
+
+    def _done(self, ctx: MissionContext, phase: str) -> None:
+        self.phase_s[phase] = round(ctx.now_s() - self.phase_started_s, 3)
+
+    def _mount_arrived(self, ctx: MissionContext, target: tuple[float, ...]) -> bool:
+        state = ctx.fleet.state(self.step.mount)
+        if state.fault:
+            raise MissionError(f"{self.step.mount}: mount fault: {state.fault}")
+        return not state.moving and math.dist(state.position_m, target) < POSITION_TOLERANCE_M
+
+    def update(self, ctx: MissionContext) -> Status:
+        step, fleet = self.step, ctx.fleet
+        gstate = fleet.state(step.gripper)
+        grasp = gstate.cables[self.grasp_i]
+        t = ctx.now_s() - self.phase_started_s
+        phase = self.phase
+        if phase in ("approach", "descend", "lift", "carry"):
+            if phase in ("lift", "carry"):
+                self.peak_grasp_tension_n = max(self.peak_grasp_tension_n, grasp.tension_n)
+            if not self._mount_arrived(ctx, self.targets[phase]):
+                return Status.RUNNING
+            self._done(ctx, phase)
+            if phase == "lift":
+                self._enter(ctx, "check")
+            elif phase == "carry":
+                return self._after_carry(ctx, grasp.tension_n)
+            else:
+                self._enter(ctx, "descend" if phase == "approach" else "curl")
+            return Status.RUNNING
+        if phase == "curl":
+            self.peak_grasp_tension_n = max(self.peak_grasp_tension_n, grasp.tension_n)
+            if not self.capped and grasp.tension_n >= step.curl_tension_n:
+                fleet.set_cables(step.gripper, [{"cable": self.grasp, "mode": "force",
+                                                 "setpoint": step.curl_tension_n}])
+                self.capped = True
+            if t < CURL_TIME_S:
+                return Status.RUNNING
+            self.measured["curl_tension_n"] = round(grasp.tension_n, 3)
+            self.measured["curl_pulled_m"] = round(-grasp.length_m, 4)
+            self.measured["curl_capped"] = self.capped
+            self.object_before_lift = ctx.object_position(step.gripper, step.object)
+            raised = self.object_before_lift[2] - self.object_start[2]
+            self.measured["curl_raised_object_m"] = round(raised, 4)
+            self.mount_before_lift = fleet.state(step.mount).position_m
+            self._done(ctx, "curl")
+            self._enter(ctx, "lift")
+            return Status.RUNNING
+        if phase == "check":
+            if t < step.settle_s:
+                return Status.RUNNING
+            self._done(ctx, "check")
+            return self._check_hold(ctx, grasp.tension_n)
+        if phase == "release":
+            if t < RELEASE_TIME_S:
+                return Status.RUNNING
+            self._done(ctx, "release")
+            return self._after_release(ctx, gstate)
+        return Status.RUNNING
+
+    def _check_hold(self, ctx: MissionContext, tension_n: float) -> Status:
+        step, fleet = self.step, ctx.fleet
+        obj = ctx.object_position(step.gripper, step.object)
+        mount = fleet.state(step.mount).position_m
+        mount_rise = mount[2] - self.mount_before_lift[2]
+        object_rise = obj[2] - self.object_start[2]
+        loaded = tension_n >= HOLD_MIN_TENSION_N
+        rose = object_rise >= HOLD_RISE_FRACTION * mount_rise
+        self.held = loaded and rose
+        self.measured.update(
+            object_lift_m=round(object_rise, 4),
+            mount_lift_m=round(mount_rise, 4),
+            hold_tension_n=round(tension_n, 3),
+            held=self.held,
+        )
+        if fleet.is_simulated(step.gripper):
+            self.measured["contact_force_n"] = round(
+                fleet.contact_force_n(step.gripper, ctx.scene_name(step.gripper, step.object)), 3)
+        self.object_before_release = obj
+        if not self.held:
+            why = "it did not rise with the gripper" if not rose else "the grasping cable is not loaded"
+            self.hold_failure = (f"{step.object!r} not held: {why} (object +{object_rise * 1000:.0f} mm for "
+                                 f"mount +{mount_rise * 1000:.0f} mm, {tension_n:.1f} N)")
+            self._enter(ctx, "release")
+            return Status.RUNNING
+        if "carry" in self.targets:
+            self._enter(ctx, "carry")
+        else:
+            self._enter(ctx, "release")
+        return Status.RUNNING
+
+    def _after_carry(self, ctx: MissionContext, tension_n: float) -> Status:
+        step = self.step
+        obj = ctx.object_position(step.gripper, step.object)
+        mount = ctx.fleet.state(step.mount).position_m
+        self.measured["carried_offset_m"] = round(math.dist(obj[:2], mount[:2]), 4)
+        self.measured["carry_tension_n"] = round(tension_n, 3)
+        self.object_before_release = obj
+        self._enter(ctx, "release")
+        return Status.RUNNING
+
+    def _after_release(self, ctx: MissionContext, gstate: Any) -> Status:
+        step = self.step
+        obj = ctx.object_position(step.gripper, step.object)
+        self.measured["release_tension_n"] = round(gstate.cables[self.open_i].tension_n, 3)
+        self.measured["phase_s"] = self.phase_s
+        self.measured["peak_grasp_tension_n"] = round(self.peak_grasp_tension_n, 3)
+        if ctx.fleet.is_simulated(step.gripper):
+            force = ctx.fleet.contact_force_n(step.gripper, ctx.scene_name(step.gripper, step.object))
+            self.measured["contact_after_release_n"] = round(force, 3)
+        mount_z = ctx.fleet.state(step.mount).position_m[2]
+        self.measured["object_drop_m"] = round(self.object_before_release[2] - obj[2], 4)
+        self.measured["object_final_m"] = [round(v, 4) for v in obj]
+        self.measured["mount_final_z_m"] = round(mount_z, 4)
+        if not self.held:
+            return self.fail(self.hold_failure)
+        return self.succeed(f"{step.object!r} picked: lifted {self.measured['object_lift_m'] * 1000:.0f} mm, "
+                            f"released")
+
+    def stop(self, ctx: MissionContext) -> None:
+        """Leave the gripper open and unloaded (both groups relaxed)."""
+        if hasattr(self, "grasp"):
+            self._open_gripper(ctx)
+
+
+register_leaf("array_pick", ArrayPickBehaviour)

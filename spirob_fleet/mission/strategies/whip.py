@@ -1,0 +1,124 @@
+"""Whip and curl on a 3-cable arm (the paper's Figure 5D–E): a sawtooth whips, an open-loop curl grasps.
+
+Phases: *pull* — the whip cable's length is ramped in by `whip_pull_m` over `whip_time_s` (the
+sawtooth's rising edge, position setpoints every tick; the others relaxed), the arm curls towards
+that cable; *release* — the whip cable is relaxed at once (the sawtooth's falling edge): the body's
+elasticity, inertia and gravity throw it out to the other side; *curl* — after `RELEASE_S`, the other
+cables are pulled with `curl_tension_n` for `curl_time_s` (open loop) and the arm curls up where the
+whip has thrown it, around whatever it hit. Measured: the whip cable's pulled length, its peak speed
+and tension, each curl cable's tension and length at the end, and in simulation, with a target
+object, the contact force on it after the curl (held if > 0). The device reports no tip pose, so
+the tip speed is not measured here (tests and benchmarks take it from the simulation's body).
+"""
+
+from __future__ import annotations
+
+from spirob_fleet.mission.behaviour import Behaviour, Status
+from spirob_fleet.mission.build import register_leaf
+from spirob_fleet.mission.context import MissionContext, MissionError
+from spirob_fleet.mission.port import cable_index
+
+RELEASE_S = 0.25
+"""Time from the release to the curl command: the whip's swing out (about half a swing of the 1 m arm)."""
+
+HELD_CONTACT_N = 0.0
+"""The target is held when the arm presses on it with more than this after the curl (simulation)."""
+
+
+class WhipCurlBehaviour(Behaviour):
+    """`whip_curl`: pull → release → curl, open loop, on the step's cables."""
+
+    def start(self, ctx: MissionContext) -> None:
+        step = self.step
+        device = step.device
+        ctx.drive(device)
+        names = ctx.fleet.cable_names(device)
+        try:
+            self.whip = cable_index(names, step.whip_cable)
+            self.curl = [cable_index(names, c) for c in step.curl_cables]
+        except KeyError as exc:
+            raise MissionError(f"{device}: {exc.args[0]}",
+                               hint="name the device's cables or their indices") from None
+        if self.whip in self.curl or len(set(self.curl)) != len(self.curl) or not self.curl:
+            raise MissionError(f"{device}: whip cable {step.whip_cable!r} and curl cables {step.curl_cables} "
+                               "must be distinct", hint="e.g. whip_cable: 0, curl_cables: [1, 2]")
+        self.names = names
+        state = ctx.fleet.state(device)
+        self.start_length_m = state.cables[self.whip].length_m
+        self.phase = "pull"
+        self.phase_started_s = ctx.now_s()
+        self.phase_s: dict[str, float] = {}
+        self.peak_speed_m_s = 0.0
+        self.peak_tension_n = 0.0
+        relax = [{"cable": names[i], "mode": "relaxed", "setpoint": 0.0} for i in self.curl]
+        ctx.fleet.set_cables(device, relax)
+        self._send_pull(ctx, 0.0)
+
+    def _send_pull(self, ctx: MissionContext, t_s: float) -> None:
+        fraction = min(1.0, t_s / self.step.whip_time_s)
+        setpoint = self.start_length_m - self.step.whip_pull_m * fraction
+        ctx.fleet.set_cables(self.step.device, [{"cable": self.names[self.whip], "mode": "position",
+                                                 "setpoint": setpoint}])
+
+    def _next(self, ctx: MissionContext, phase: str) -> None:
+        now = ctx.now_s()
+        self.phase_s[self.phase] = round(now - self.phase_started_s, 4)
+        self.phase, self.phase_started_s = phase, now
+
+    def resume(self, ctx: MissionContext) -> None:
+        """After a pause: the whip is a dynamic move, so start it again from the pull."""
+        self.start(ctx)
+
+    def update(self, ctx: MissionContext) -> Status:
+        step, fleet = self.step, ctx.fleet
+        state = fleet.state(step.device)
+        whip = state.cables[self.whip]
+        self.peak_speed_m_s = max(self.peak_speed_m_s, abs(whip.speed_m_s))
+        self.peak_tension_n = max(self.peak_tension_n, whip.tension_n)
+        t = ctx.now_s() - self.phase_started_s
+        if self.phase == "pull":
+            if t < step.whip_time_s:
+                self._send_pull(ctx, t)
+                return Status.RUNNING
+            self.measured["whip_pulled_m"] = round(self.start_length_m - whip.length_m, 5)
+            release = {"cable": self.names[self.whip], "mode": "relaxed", "setpoint": 0.0}
+            fleet.set_cables(step.device, [release])
+            self._next(ctx, "release")
+            return Status.RUNNING
+        if self.phase == "release":
+            if t < RELEASE_S:
+                return Status.RUNNING
+            fleet.set_cables(step.device, [{"cable": self.names[i], "mode": "force",
+                                            "setpoint": step.curl_tension_n} for i in self.curl])
+            self._next(ctx, "curl")
+            return Status.RUNNING
+        if t < step.curl_time_s:
+            return Status.RUNNING
+        self._next(ctx, "done")
+        return self._finish(ctx, state)
+
+    def _finish(self, ctx: MissionContext, state) -> Status:
+        step = self.step
+        self.measured.update(
+            phase_s=self.phase_s,
+            whip_peak_speed_m_s=round(self.peak_speed_m_s, 4),
+            whip_peak_tension_n=round(self.peak_tension_n, 3),
+            curl_tension_n={self.names[i]: round(state.cables[i].tension_n, 3) for i in self.curl},
+            curl_length_m={self.names[i]: round(state.cables[i].length_m, 5) for i in self.curl},
+            tip_speed_m_s=None,
+        )
+        target = step.target.object if step.target is not None else None
+        if target is None or not ctx.fleet.is_simulated(step.device):
+            return self.succeed("whipped and curled (open loop)")
+        force = ctx.fleet.contact_force_n(step.device, ctx.scene_name(step.device, target))
+        held = force > HELD_CONTACT_N
+        self.measured.update(contact_force_n=round(force, 4), held=held)
+        if not held:
+            return self.fail(f"curled, but {target!r} is not held (no contact)")
+        return self.succeed(f"{target!r} held ({force:.2f} N contact)")
+
+    def stop(self, ctx: MissionContext) -> None:
+        """Leave the curl on if it succeeded (the object is held); nothing else to undo."""
+
+
+register_leaf("whip_curl", WhipCurlBehaviour)
