@@ -75,7 +75,7 @@ def parse_position(text: str) -> tuple[float, float]:
     return float(p), math.radians(float(a or 0.0))
 
 
-def calibrate(store_dir: str) -> dict[str, Any]:
+def calibrate(store_dir: str, margin: float | None = None) -> dict[str, Any]:
     """Run the calibrate_contact mission once (nothing in the scene); return the stored calibration."""
     from spirob_fleet.mission.calibration import CalibrationStore
     from spirob_fleet.mission.engine import MissionEngine
@@ -84,6 +84,12 @@ def calibrate(store_dir: str) -> dict[str, Any]:
 
     store = CalibrationStore(store_dir)
     spec = load_mission(ROOT / "missions" / "calibrate_contact.yaml")
+    if margin is not None:
+        steps = [
+            s.model_copy(update={"margin": margin}) if s.type == "calibrate_contact" else s
+            for s in spec.steps
+        ]
+        spec = spec.model_copy(update={"steps": steps})
     with LocalFleet.from_files([DEVICE_FILE]) as fleet:
         result = MissionEngine(spec, fleet, calibration=store.get).run()
     if result.outcome != "success":
@@ -205,12 +211,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2, help="parallel trials (the machine has 2 cores)")
     ap.add_argument("--fit", action="store_true", help="sweep F1⁰ at each position and fit c0..c2")
     ap.add_argument("--f1", nargs="+", type=float, default=[6, 8, 10, 12, 14, 16], help="F1⁰ values of --fit")
+    ap.add_argument("--margin", type=float, help="calibration margin (default: the mission file's)")
     ap.add_argument("--out", type=Path, default=RESULT)
     ap.add_argument("--fit-out", type=Path, help="with --fit: write the sweep there")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="grasp_cal_") as store:
-        cal = calibrate(store)
+        cal = calibrate(store, args.margin)
         print(
             f"calibrated: threshold {cal['contact_current_a']:.3f} A at F1⁰ = "
             f"{cal['contact_reference_f1_n']:.1f} N, "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -177,6 +178,55 @@ def test_f1_follows_the_rule_and_the_holding_cable_holds_it() -> None:
     assert fit_coefficients(
         [(0.2, 0.0, 11.4), (0.3, 0.2, 11.1), (0.4, 0.5, 11.3), (0.3, 0.0, 10.1)]
     ) == pytest.approx((14.0, 13.0, 5.0))
+
+
+class PauseDuring:
+    """Pauses the engine when the grasp enters `phase` and resumes it shortly after (from a thread)."""
+
+    def __init__(self, phase: str) -> None:
+        self.phase, self.engine, self.paused, self.messages = phase, None, False, []
+
+    def step_started(self, record: Any) -> None:
+        pass
+
+    def step_finished(self, record: Any) -> None:
+        pass
+
+    def message(self, text: str) -> None:
+        self.messages.append(text)
+        if text.endswith(f"octopus_grasp: {self.phase}") and not self.paused:
+            self.paused = True
+            self.engine.pause()
+            threading.Timer(0.3, self.engine.resume).start()
+
+
+def test_a_pause_while_wrapping_resumes_the_grasp(calibrated) -> None:
+    step = {k: v for k, v in GRASP.items() if k != "contact_current_a"}
+    spec = mission(
+        {"type": "activate", "devices": [ARM]}, {**step, "target": {"object": "cup"}}, scene={ARM: [cup()]}
+    )
+    pauser = PauseDuring("wrapping")
+    with LocalFleet.from_files([DEVICES / "planar_arm.yaml"]) as fleet:
+        engine = MissionEngine(spec, fleet, observers=[pauser], calibration=calibrated[1].get)
+        pauser.engine = engine
+        result = engine.run()
+        paused_s = engine.ctx.paused_total_s
+    m = result.records("octopus_grasp")[0].measured
+    assert pauser.paused and paused_s > 0.0 and "resumed" in pauser.messages
+    assert result.outcome == "success", result.reason
+    assert m["grasp_held"] is True
+    assert m["wrapping_s"] == pytest.approx(1.5, abs=0.05)  # the paused time is not part of the ramp
+
+
+def test_profile_threshold_follows_the_pull_and_the_holding_tension() -> None:
+    t = Threshold(
+        0.5, 0.0, 10.0, "calibration", 1.1, (0.0, 0.05, 0.1), (8.0, 12.0), ((0.1, 0.2, 0.3), (0.2, 0.3, 0.5))
+    )
+    assert t.at(8.0, 0.05) == pytest.approx(1.1 * 0.2 + 0.02)
+    assert t.at(10.0, 0.1) == pytest.approx(1.1 * 0.4 + 0.02)  # halfway between the two runs
+    assert t.at(14.0, 0.0) == pytest.approx(1.1 * 0.25 + 0.02)  # extrapolated above the calibrated F1⁰
+    assert t.at(10.0) == 0.5  # without a pull: the single threshold
+    assert Threshold(0.3, 0.01, 10.0, "x").at(12.0, 0.07) == pytest.approx(0.32)
 
 
 def test_a_missing_threshold_is_a_clear_error(tmp_path: Path) -> None:
