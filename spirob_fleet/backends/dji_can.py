@@ -172,6 +172,9 @@ class DjiCanGroup(CableGroupBase):
         self._send_error: str | None = None  # set by the thread, consumed by poll
         self._send_error_s = -math.inf
         self._last_stamp_s = 0.0  # the latest frame's timestamp (the interface's clock: kernel rx time)
+        self._resumed_s = -math.inf
+        self.loop_overruns = 0
+        """Ticks that came more than half the silence timeout late (this host stalled)."""
         self.frames_sent = 0
         self.bad_frames = 0
         self._started_s = clock()
@@ -257,6 +260,10 @@ class DjiCanGroup(CableGroupBase):
             while (msg := self._bus.recv(timeout=0.0)) is not None:
                 self._on_frame(msg)
             now = self._clock()
+            if now - last_tick > self._options.feedback_timeout_s / 2:
+                # this host stalled: silence is judged from now on, once the bus has had time to speak
+                self.loop_overruns += 1
+                self._resumed_s = now
             self._tick(now, min(now - last_tick, 10 * period))
             last_tick = now
             next_tick += period
@@ -293,9 +300,10 @@ class DjiCanGroup(CableGroupBase):
         with self._lock:
             for m in self._motors:
                 frames.setdefault(m.frame_id, {})
+                heard_s = max(m.last_rx_s or self._started_s, self._resumed_s)
                 silent = m.last_rx_s is None or now - m.last_rx_s > self._options.feedback_timeout_s
                 if silent:
-                    if self._problem is None and now - self._started_s > self._options.feedback_timeout_s:
+                    if self._problem is None and now - heard_s > self._options.feedback_timeout_s:
                         gap_ms = (now - (m.last_rx_s or self._started_s)) * 1000
                         self._problem = f"{self._describe(m)} silent for {gap_ms:.0f} ms"
                         self._safe_locked()

@@ -298,3 +298,30 @@ def test_an_overheated_gm6020_faults_until_it_cools() -> None:
         run(group, 0.05)
         group.reset_fault()
         assert group.lifecycle is Lifecycle.INACTIVE
+
+
+def test_a_stall_of_this_host_is_not_taken_for_a_silent_motor() -> None:
+    """The whole process stops for 0.3 s (emulator included, as on an overloaded machine): no fault."""
+    cfg = config([cable("left", "GM6020", 1)], default_timeout=True)
+    channel = cfg.backends["dji_can"]["channel"]
+    offset = [0.0]
+
+    def clock() -> float:
+        return time.monotonic() + offset[0]
+
+    with MotorEmulator(channel, [("GM6020", 1)], seed=1) as emu:
+        bus = can.Bus(interface="virtual", channel=channel)
+        group = dji_can.DjiCanGroup(cfg, bus, dji_can.parse_options(cfg), clock=clock)
+        try:
+            group.activate()
+            run(group, 0.1)
+            emu.set_silent(("GM6020", 1))  # the emulator stops with the host…
+            time.sleep(0.02)  # (the backend takes the frames already sent: 20 ms is within the timeout)
+            offset[0] += 0.3  # …and the host's clock moves on by 0.3 s meanwhile
+            time.sleep(0.01)
+            emu.set_silent(("GM6020", 1), False)  # both run again
+            state = run(group, 0.2)
+            assert state.lifecycle is Lifecycle.ACTIVE, state.fault
+            assert group.loop_overruns >= 1
+        finally:
+            group.close()

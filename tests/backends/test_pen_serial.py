@@ -66,6 +66,9 @@ def test_well_checksummed_nonsense_is_refused(body: str) -> None:
 
 # --- the backend -----------------------------------------------------------------------------------
 def pen_config(port: str, **options: Any) -> DeviceConfig:
+    """The micro gripper on `port`; a 0.5 s silence timeout unless given, so that tests about something
+    else do not fault when a loaded machine stalls the emulator's thread."""
+    options = {"timeout_s": 0.5, **options}
     return DeviceConfig.model_validate({
         "name": "micro_gripper", "kind": "cable_group", "design": "micro", "backend": "pen_serial",
         "read_only": True, "backends": {"pen_serial": {"port": port, **options}},
@@ -203,7 +206,8 @@ def test_port_or_emulate_exactly_one() -> None:
 
 
 def test_emulated_pen_from_its_file_alone_squeezes_the_sliders() -> None:
-    cfg = pen_config("/dev/null").model_copy(update={"backends": {"pen_serial": {"emulate": True}}})
+    cfg = pen_config("/dev/null").model_copy(
+        update={"backends": {"pen_serial": {"emulate": True, "timeout_s": 0.5}}})
     group = pen_serial.create(cfg)
     try:
         early = [c.length_m for c in run(group, 0.8).cables]
