@@ -26,8 +26,6 @@ from typing import Any
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-# benchmarks/ holds a logging.py that would shadow the standard library's for a script run from here
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 sys.path.insert(0, str(ROOT))
 
 from spirob_fleet.cable.models import CableMode, CableReading, GroupState, Lifecycle  # noqa: E402

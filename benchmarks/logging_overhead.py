@@ -14,36 +14,32 @@
    as fast as it can), plus a mission file with a step a minute; then `summarize_run` (what `logs
    show` does) is timed in-process and `spirob-fleet logs show` as a subprocess.
 
-Run:  .venv/bin/python benchmarks/logging.py [--quick] [--rate-hz 200] [--hours 1]
-Writes benchmarks/results/logging.json and prints the figures.
+Run:  .venv/bin/python benchmarks/logging_overhead.py [--quick] [--rate-hz 200] [--hours 1]
+Writes benchmarks/results/logging_overhead.json and prints the figures.
 """
 
 from __future__ import annotations
 
+import argparse
+import contextlib
+import json
+import math
+import os
+import platform
+import resource
+import shutil
+import socket
+import subprocess
 import sys
+import tempfile
+import threading
+import time
 from pathlib import Path
 
-# This file is named logging.py: drop its folder from sys.path so `import logging` finds the stdlib.
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+import numpy as np
 
-import argparse  # noqa: E402
-import contextlib  # noqa: E402
-import json  # noqa: E402
-import math  # noqa: E402
-import os  # noqa: E402
-import platform  # noqa: E402
-import resource  # noqa: E402
-import shutil  # noqa: E402
-import socket  # noqa: E402
-import subprocess  # noqa: E402
-import tempfile  # noqa: E402
-import threading  # noqa: E402
-import time  # noqa: E402
-
-import numpy as np  # noqa: E402
-
-from spirob_fleet.backends.ideal import create as create_ideal  # noqa: E402
-from spirob_fleet.cable.models import (  # noqa: E402
+from spirob_fleet.backends.ideal import create as create_ideal
+from spirob_fleet.cable.models import (
     CableCommand,
     CableInfo,
     CableLimits,
@@ -53,15 +49,15 @@ from spirob_fleet.cable.models import (  # noqa: E402
     GroupState,
     Lifecycle,
 )
-from spirob_fleet.device_config import load_device_file  # noqa: E402
-from spirob_fleet.fleet import codec  # noqa: E402
-from spirob_fleet.recording.device import FLUSH_INTERVAL_S  # noqa: E402
-from spirob_fleet.recording.recorder import DeviceRecorder, MissionRecorder  # noqa: E402
-from spirob_fleet.recording.runs import Run  # noqa: E402
-from spirob_fleet.recording.summary import format_summary, summarize_run  # noqa: E402
+from spirob_fleet.device_config import load_device_file
+from spirob_fleet.fleet import codec
+from spirob_fleet.recording.device import FLUSH_INTERVAL_S
+from spirob_fleet.recording.recorder import DeviceRecorder, MissionRecorder
+from spirob_fleet.recording.runs import Run
+from spirob_fleet.recording.summary import format_summary, summarize_run
 
 ROOT = Path(__file__).resolve().parent.parent
-RESULT = ROOT / "benchmarks" / "results" / "logging.json"
+RESULT = ROOT / "benchmarks" / "results" / "logging_overhead.json"
 
 
 def _tasks() -> set[int]:
