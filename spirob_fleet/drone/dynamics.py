@@ -9,9 +9,8 @@ ZYX Euler roll/pitch/yaw in radians (body FRD). Plain floats in the loop: it run
 from __future__ import annotations
 
 import math
+import random
 from dataclasses import dataclass, field
-
-import numpy as np
 
 G_M_S2 = 9.80665
 
@@ -29,9 +28,9 @@ class AirframeParams:
     speed_max_h_m_s: float = 5.0
     climb_max_m_s: float = 2.5
     descent_max_m_s: float = 1.5
-    kp_pos: float = 1.0
-    kp_vel_h: float = 2.2
-    ki_vel_h: float = 0.6
+    kp_pos: float = 1.2
+    kp_vel_h: float = 3.0
+    ki_vel_h: float = 0.8
     kp_vel_z: float = 4.0
     ki_vel_z: float = 2.0
     accel_max_m_s2: float = 6.0
@@ -78,10 +77,10 @@ class Multirotor:
     _wind: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     _est_err: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     _i_vel: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    _rng: np.random.Generator = field(init=False)
+    _rng: random.Random = field(init=False)
 
     def __post_init__(self) -> None:
-        self._rng = np.random.default_rng(self.seed)
+        self._rng = random.Random(self.seed)
         self._wind = [self.mean_wind_ne_m_s[0], self.mean_wind_ne_m_s[1], 0.0]
 
     # --- what the autopilot "knows" (its EKF estimate: truth plus a slowly wandering error) ---
@@ -143,7 +142,8 @@ class Multirotor:
     def _step_noise(self, dt_s: float) -> None:
         a = dt_s / self.gust_tau_s
         s = self.gust_m_s * math.sqrt(2.0 * a)
-        n = self._rng.standard_normal(6).tolist()
+        gauss = self._rng.gauss
+        n = [gauss(0.0, 1.0) for _ in range(6)]
         mean = (self.mean_wind_ne_m_s[0], self.mean_wind_ne_m_s[1], 0.0)
         for i in range(3):
             scale = 0.3 if i == 2 else 1.0

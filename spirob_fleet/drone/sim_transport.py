@@ -50,6 +50,7 @@ class SimTransport:
         self.serial_device: str | None = None
         self.rejected = 0
         self.accepted = 0
+        self.new_peers = 0
         if self.kind == "pty":
             self._open_pty()
             return
@@ -172,7 +173,9 @@ class SimTransport:
                 self.rejected += 1
                 continue
             self.accepted += 1
-            self.accepted_peers.add(peer)  # answered only once it sent something valid (and signed)
+            if peer not in self.accepted_peers:
+                self.accepted_peers.add(peer)  # answered only once it sent something valid (and signed)
+                self.new_peers += 1
             yield m
 
     def write(self, buf: bytes) -> None:

@@ -126,8 +126,11 @@ class VehicleSim:
             payload, self._pending_payload = self._pending_payload, None
         if payload is not None:
             self.vehicle.set_payload(*payload)
+        peers_before = self.transport.new_peers
         for msg in self.transport.receive():
             self.handle(msg)
+        if self.transport.new_peers != peers_before:  # greet a new ground station now, not in up to 1 s
+            self.send_message(mavlink.MAVLINK_MSG_ID_HEARTBEAT)
         self.autopilot.step(self.dt_s)
         if self.px4 is not None:
             self.px4.step()

@@ -87,7 +87,7 @@ def test_bridge_publishes_pose_and_a_payload_over_zenoh_sags_then_is_held(vehicl
     sub = arm_session.declare_subscriber(
         keys.pose("drone"), lambda s: poses.put(json.loads(s.payload.to_bytes()))
     )
-    args = ["--prearm-delay", "0.2", "--time-scale", "3", "--gust", "0.3", "--fleet", "test"]
+    args = ["--prearm-delay", "0.2", "--time-scale", "3", "--gcs-failsafe", "0", "--fleet", "test"]
     sim = vehicle_sim(*args, "--name", "drone", "--zenoh-connect", endpoint)
     try:
         with DroneLink(sim.url, LinkOptions(connect_timeout_s=20)) as link:

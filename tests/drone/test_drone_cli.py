@@ -8,7 +8,7 @@ from spirob_fleet.cli import main
 
 
 def test_status_and_fly_against_the_sim(vehicle_sim, capsys):
-    sim = vehicle_sim("--prearm-delay", "0.2", "--time-scale", "3")
+    sim = vehicle_sim("--prearm-delay", "0.2", "--time-scale", "3", "--gcs-failsafe", "0")
     assert main(["drone", "status", "--url", sim.url, "--timeout", "20"]) == 0
     state = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert (

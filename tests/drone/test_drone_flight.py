@@ -8,7 +8,9 @@ import pytest
 
 from spirob_fleet.drone import CommandDenied, DroneLink, LinkOptions
 
-FAST = ("--prearm-delay", "0.5", "--time-scale", "3", "--gust", "1.5", "--seed", "3")
+# x4 real time; the GCS failsafe is off here (1 Hz wall heartbeats are 4 s apart in sim time) and
+# tested on its own in test_drone_gcs_failsafe.py
+FAST = ("--prearm-delay", "0.5", "--time-scale", "4", "--gcs-failsafe", "0", "--gust", "1.5", "--seed", "3")
 
 
 def test_arm_takeoff_goto_hold_yaw_land(vehicle_sim):
@@ -29,7 +31,7 @@ def test_arm_takeoff_goto_hold_yaw_land(vehicle_sim):
         assert refused.value.result == 4 and refused.value.call == "disarm(force=False)"
         there = link.goto_ned(6.0, -3.0, -4.0, tolerance_m=0.3, timeout_s=40)
         assert there.distance_to_m((6.0, -3.0, -4.0)) <= 0.3
-        report = link.hold(duration_s=3.0, tolerance_m=0.5)  # 9 s of simulated time
+        report = link.hold(duration_s=2.5, tolerance_m=0.5)  # 10 s of simulated time
         assert report.max_error_m < 0.5 and report.samples > 20
         turned = link.set_yaw(90.0, rate_deg_s=60)
         assert abs(turned.yaw_deg - 90.0) <= 3.0

@@ -9,8 +9,11 @@ from spirob_fleet.drone.sim_px4 import Px4Personality
 
 
 def test_px4_flight_through_offboard_and_its_setpoint_loss_failsafe(vehicle_sim):
-    sim = vehicle_sim("--autopilot", "px4", "--prearm-delay", "0.2", "--time-scale", "3", "--gust", "0.5")
-    with DroneLink(sim.url, LinkOptions(connect_timeout_s=20)) as link:
+    sim = vehicle_sim(
+        "--autopilot", "px4", "--prearm-delay", "0.2", "--time-scale", "3", "--gcs-failsafe", "0"
+    )
+    # 10 Hz wall setpoints are 0.3 s apart in sim time, well inside PX4's 1 s offboard-loss timeout
+    with DroneLink(sim.url, LinkOptions(connect_timeout_s=20, setpoint_hz=10)) as link:
         assert link.state().autopilot == "px4"
         link.wait_for(lambda s: False, 0.3)
         assert link.set_mode("hold").mode == "loiter"  # AUTO.LOITER

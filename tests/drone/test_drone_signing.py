@@ -61,9 +61,14 @@ def test_signed_link_rejects_unsigned_and_wrongly_signed_vehicles(vehicle_sim, t
     good = vehicle_sim("--signing-key-file", str(path), "--time-scale", "3", udpout=True)
     with DroneLink(good.url, LinkOptions(connect_timeout_s=20), key) as link:
         assert link.state().autopilot == "ardupilot"
-    for args in ((), ("--signing-key-file", str(other_path))):
-        sim = vehicle_sim(*args, "--time-scale", "3", udpout=True)  # heartbeats at 3 Hz wall
-        link = DroneLink(sim.url, LinkOptions(connect_timeout_s=3), key)
+    # both impostors start at once (their start-up overlaps) and are heard before the link listens
+    impostors = [
+        vehicle_sim(*args, "--time-scale", "3", udpout=True)
+        for args in ((), ("--signing-key-file", str(other_path)))
+    ]
+    for sim in impostors:
+        sim.wait_ready()
+        link = DroneLink(sim.url, LinkOptions(connect_timeout_s=1.5), key)  # heartbeats come at 3 Hz wall
         with pytest.raises(DroneTimeout) as err:
             link.connect()
         assert "signing is on" in str(err.value)
