@@ -1,0 +1,141 @@
+"""`spirob-fleet demo`: the simulated fleet, three missions, a summary and how to look at the runs."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from spirob_fleet.errors import ConfigError
+
+DEFAULT_MISSIONS = (
+    "missions/drone_hover_grasp.yaml",
+    "missions/array_pick_demo.yaml",
+    "missions/octopus_grasp.yaml",
+)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add `demo` to the CLI."""
+    p = sub.add_parser(
+        "demo",
+        help="start the simulated fleet and run the drone, array-gripper and octopus missions",
+        description="Starts the whole simulated fleet (`spirob-fleet up`), runs the drone hover-and-grasp "
+        "mission, an array pick cycle and an octopus grasp with the 2-cable arm, prints a summary and says "
+        "how to open the runs in rerun.",
+    )
+    p.add_argument("missions", nargs="*", type=Path, help="mission files (default: the three demo missions)")
+    p.add_argument("--devices", type=Path, default=Path("devices"))
+    p.add_argument("--runs-dir", type=Path, default=Path("runs"))
+    p.add_argument("--startup-timeout-s", type=float, default=180.0)
+    p.set_defaults(func=run)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _stop(proc: subprocess.Popen, timeout_s: float = 20.0) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def _highlights(result: Any) -> list[str]:
+    """The measured values a person wants to see first, from a mission's records."""
+    lines = []
+    for record in result.records():
+        m = record.measured
+        if "success_rate" in m:
+            rates = ", ".join(f"{k} {v:.0%}" for k, v in m["success_rate"].items())
+            lines.append(f"{record.name}: {m.get('cycles')} cycles, success {rates}")
+        for key in ("grasp_held", "held", "lifted_m", "contact_current_a", "max_error_m"):
+            if key in m and not isinstance(m[key], dict | list):
+                value = m[key]
+                shown = f"{value:.3g}" if isinstance(value, float) else str(value)
+                lines.append(f"{record.path} {record.name}: {key} = {shown}")
+    return lines[:8]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the demo; exit code 0 when every mission succeeded."""
+    from spirob_fleet.device_config import DeviceKind, load_device_file
+    from spirob_fleet.fleet.client import FleetClient
+    from spirob_fleet.fleet.network import FleetNetwork
+    from spirob_fleet.mission.live import run_mission_live
+    from spirob_fleet.mission.observers import ProgressPrinter
+    from spirob_fleet.mission.spec import load_mission
+
+    missions = list(args.missions) or [Path(m) for m in DEFAULT_MISSIONS]
+    specs = [(path, load_mission(path)) for path in missions]  # bad files fail before anything starts
+    configs = [load_device_file(p) for p in sorted(args.devices.glob("*.yaml"))]
+    if not configs:
+        raise ConfigError(f"no device files in {args.devices}", hint="run from the repository root")
+    agents = [c.name for c in configs if c.kind is not DeviceKind.DRONE]
+    args.runs_dir.mkdir(parents=True, exist_ok=True)
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    log_path = args.runs_dir / "demo-fleet.log"
+    t0 = time.monotonic()
+    print(f"starting the simulated fleet ({len(configs)} devices) on {endpoint}; its log: {log_path}")
+    with open(log_path, "w") as log:
+        up = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "spirob_fleet.cli",
+                "up",
+                "--devices",
+                str(args.devices),
+                "--listen",
+                endpoint,
+            ],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+    results = []
+    try:
+        with FleetClient.connect(FleetNetwork(connect=(endpoint,))) as client:
+            client.wait_for_devices(agents, timeout_s=args.startup_timeout_s)
+            print(f"fleet up in {time.monotonic() - t0:.1f} s: {', '.join(client.devices())}")
+            for path, spec in specs:
+                print(f"\n=== mission {spec.name} ({path})")
+                result = run_mission_live(
+                    spec,
+                    client,
+                    runs_dir=args.runs_dir,
+                    devices_dir=args.devices,
+                    observers=[ProgressPrinter(leaves_only=True)],
+                    preflight_timeout_s=30.0,
+                    source=str(path),
+                )
+                results.append((path, result))
+    finally:
+        _stop(up)
+    print(f"\n=== summary ({time.monotonic() - t0:.1f} s in all)")
+    for _, result in results:
+        run_id = result.result_file.parent.name if result.result_file else "-"
+        print(
+            f"{result.outcome.upper():8} {result.mission:22} {result.duration_s:6.1f} s  run {run_id}"
+            + (f"  ({result.reason})" if result.reason else "")
+        )
+        for line in _highlights(result):
+            print(f"         {line}")
+    ids = [r.result_file.parent.name for _, r in results if r.result_file]
+    if ids:
+        print("\nlook at the runs:")
+        print(f"  spirob-fleet logs show {ids[0]} --runs-dir {args.runs_dir}      # per device and per step")
+        print(f"  spirob-fleet logs view {ids[0]} --runs-dir {args.runs_dir}      # the rerun viewer")
+        print(f"  spirob-fleet logs merge {' '.join(ids)} --runs-dir {args.runs_dir} --out demo.rrd")
+    return 0 if results and all(r.outcome == "success" for _, r in results) else 1
