@@ -12,7 +12,13 @@ light touch: the harder case the paper's discussion mentions).
 
     .venv/bin/python benchmarks/grasp_success.py                 # the default 6 × 6 protocol
     .venv/bin/python benchmarks/grasp_success.py --objects cylinder:0.03 box:0.06 --positions 0.3,20
-    .venv/bin/python benchmarks/grasp_success.py --fit           # sweep F1⁰ → fit c0..c2
+    .venv/bin/python benchmarks/grasp_success.py --fit --objects cylinder:0.05 --f1 4 7 10 13 16 \
+        --positions 0.24,10 0.24,20 … --save-calibration calibration   # sweep F1⁰ → fit c0..c2
+
+The fit (the paper "determined experimentally" its c0..c2): for each position, grasp with
+F1⁰ = 4…16 N (c1 = c2 = 0, c0 = F1⁰); the middle of the F1⁰ range that grasped is that position's
+F1⁰; least squares of F1⁰ = −c1·p + c2·α + c0 through them. --save-calibration puts c0..c2 in the
+device's calibration store, where octopus_grasp takes them (before the built-in fit).
 
 Prints the object × position table and the rate; writes benchmarks/results/grasp_success.json.
 """
@@ -41,8 +47,9 @@ OBJECT_Z_M = 0.0
 
 DEFAULT_OBJECTS = ["cylinder:0.025", "cylinder:0.05", "cylinder:0.1", "sphere:0.06", "box:0.05", "egg:0.045"]
 """The paper's 25/50/100 mm cylinders (Figure 3C) and a ball, a box and an egg (Figure 3E)."""
-DEFAULT_POSITIONS = ["0.26,15", "0.26,22", "0.30,15", "0.30,20", "0.34,15", "0.34,18"]
-"""(p m, α deg) inside the graspable area of the simulated arm (see --map)."""
+DEFAULT_POSITIONS = ["0.24,22", "0.28,18", "0.28,25", "0.32,15", "0.32,20", "0.34,15"]
+"""(p m, α deg) spread over the graspable area of the simulated arm (mapped with --fit and a 50 mm
+cylinder: p 0.24–0.36 m, α 10–30°), where the 100 mm cylinder clears the arm at rest."""
 
 
 def object_spec(text: str, fixed: bool) -> dict[str, Any]:
@@ -214,6 +221,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--margin", type=float, help="calibration margin (default: the mission file's)")
     ap.add_argument("--out", type=Path, default=RESULT)
     ap.add_argument("--fit-out", type=Path, help="with --fit: write the sweep there")
+    ap.add_argument(
+        "--save-calibration",
+        type=Path,
+        metavar="DIR",
+        help="with --fit: store the fitted c0..c2 in the device's calibration in DIR (e.g. calibration)",
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="grasp_cal_") as store:
@@ -297,6 +310,14 @@ def fit(args, objects, positions, base, cal, t0) -> int:
                 samples.append((p, a, (min(good) + max(good)) / 2))
     coeffs = fit_coefficients(samples) if len(samples) >= 3 else None
     print(f"fit: c0, c1, c2 = {coeffs}" if coeffs else "fit: too few graspable positions")
+    if coeffs and args.save_calibration:
+        from spirob_fleet.mission.calibration import CalibrationStore
+
+        store = CalibrationStore(args.save_calibration)
+        store.update(
+            DEVICE, {"c0": coeffs[0], "c1": coeffs[1], "c2": coeffs[2], "coefficients_fit_samples": samples}
+        )
+        print(f"stored c0..c2 in {store.path(DEVICE)}")
     if args.fit_out:
         args.fit_out.write_text(
             json.dumps(

@@ -215,6 +215,16 @@ def test_a_pause_while_wrapping_resumes_the_grasp(calibrated) -> None:
     assert pauser.paused and paused_s > 0.0 and "resumed" in pauser.messages
     assert result.outcome == "success", result.reason
     assert m["grasp_held"] is True
+    assert m["rereached"] == 1  # the paused wrap reached for contact again, then wrapped
+    assert [p["phase"] for p in m["phases"]] == [
+        "packing",
+        "reaching",
+        "wrapping",
+        "reaching",
+        "wrapping",
+        "grasping",
+        "holding",
+    ]
     assert m["wrapping_s"] == pytest.approx(1.5, abs=0.05)  # the paused time is not part of the ramp
 
 

@@ -118,14 +118,15 @@ class OctopusGraspBehaviour(Behaviour):
         self._enter(ctx, Phase.PACKING)
 
     # --- phases ----------------------------------------------------------------------------------
-    def _enter(self, ctx: MissionContext, phase: Phase) -> None:
+    def _enter(self, ctx: MissionContext, phase: Phase, keep_origin: bool = False) -> None:
         now = ctx.now_s()
         if self.phase is not None:
             self.measured[f"{self.phase.value}_s"] = now - self.phase_started_s
         self.phase = phase
         self.phase_started_s = now
-        state = ctx.fleet.state(self.device)
-        self.phase_start_length_m = state.cables[self.reach].length_m
+        if not keep_origin:  # pulls are counted from the phase's start (a re-reach keeps the first one's)
+            state = ctx.fleet.state(self.device)
+            self.phase_start_length_m = state.cables[self.reach].length_m
         self.measured["phases"].append({"phase": phase.value, "t_s": now - self.started_s})
         ctx.progress(f"{self.record.path} octopus_grasp: {phase.value}")
         self._send(ctx)
@@ -155,7 +156,18 @@ class OctopusGraspBehaviour(Behaviour):
         ctx.fleet.set_cables(self.device, cmds)
 
     def resume(self, ctx: MissionContext) -> None:
-        """After a pause: send the present phase's commands again."""
+        """After a pause: send the present phase's commands again; a paused wrap reaches for contact again.
+
+        While paused the device held its cable lengths; the arm settles and can lose its press on the
+        object, and wrapping on without it lets the arm spring off. So a wrap starts over: reach (the
+        pull still counted from the first reach's start) until the current says contact, then wrap.
+        """
+        if self.phase is Phase.WRAPPING:
+            self.measured["rereached"] = self.measured.get("rereached", 0) + 1
+            self._above = 0
+            self._enter(ctx, Phase.REACHING, keep_origin=True)
+            self.phase_start_length_m = self._reach_origin_m
+            return
         self._send(ctx)
 
     def _wrap_hold_n(self, ctx: MissionContext) -> float:
@@ -200,6 +212,7 @@ class OctopusGraspBehaviour(Behaviour):
                 reach_peak_current_before_contact_a=self._peak_current,
             )
             self.wrap_reach_n = max(KEEP_TAUT_N, float(reach.tension_n))
+            self._reach_origin_m = self.phase_start_length_m
             self._enter(ctx, Phase.WRAPPING)
             return Status.RUNNING
         if pulled_m > self.max_reach:

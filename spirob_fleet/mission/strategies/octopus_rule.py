@@ -28,12 +28,13 @@ from spirob_fleet.mission.context import MissionContext, polar_in_arm_plane
 PAPER_COEFFS = (14.0, 13.0, 5.0)
 """The paper's (c0, c1, c2) for its own robot (determined experimentally)."""
 
-SIM_FIG3_COEFFS = (5.8, -3.4, 13.7)
-"""(c0, c1, c2) fitted for the simulated fig3_planar arm (devices/planar_arm.yaml) by
-`benchmarks/grasp_success.py --fit --objects cylinder:0.05` over p = 0.26–0.38 m, α = 5–25°
-(least squares through the middle of each position's successful F1⁰ range; 7 graspable
-positions); used when neither the step nor the device's calibration gives coefficients. c1 comes
-out slightly negative here (the paper's is +13): in this model the reach barely depends on p."""
+SIM_FIG3_COEFFS = (7.4, 2.3, 11.1)
+"""(c0, c1, c2) fitted for the simulated fig3_planar arm (devices/planar_arm.yaml): `python
+benchmarks/grasp_success.py --fit --objects cylinder:0.05 --f1 4 7 10 13 16 --positions …` over
+p = 0.24–0.40 m × α = 10–30° (25 positions, 20 graspable), least squares through the middle of each
+position's successful F1⁰ range. Used when neither the step nor the device's calibration gives
+coefficients. Signs as the paper's (c1, c2 > 0), but the grasp is far less sensitive to F1⁰ here:
+most positions grasp at every F1⁰ from 4 to 16 N; only large α needs a large F1⁰."""
 
 F1_MIN_N = 2.0
 """The holding tension never goes below this while reaching (a slack holding cable lets the arm
