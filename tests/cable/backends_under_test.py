@@ -11,12 +11,13 @@ import uuid
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import AbstractContextManager, contextmanager
 from dataclasses import dataclass
+from pathlib import Path
 
-from spirob_fleet.backends import dji_can, pen_serial
+from spirob_fleet.backends import dji_can, ideal, pen_serial
 from spirob_fleet.backends.motor_emulator import CableLoad, MotorEmulator
 from spirob_fleet.backends.pen_emulator import PenEmulator
 from spirob_fleet.cable import CableGroup, GroupState
-from spirob_fleet.device_config import DeviceConfig
+from spirob_fleet.device_config import DeviceConfig, load_device_file
 
 
 @dataclass
@@ -147,9 +148,35 @@ HARDWARE_FACTORIES: dict[str, Factory] = {
     "pen_serial": pen,
 }
 
-# --- The lead adds the MuJoCo `sim` and the `ideal` backends here ------------------------------
-# e.g.  "sim-two_cable": sim_two_cable,  "ideal": ideal_two_cable
-# A simulated rig's `step` advances its own clock: `lambda dt: group.poll(now := now + dt)`.
-SIMULATED_FACTORIES: dict[str, Factory] = {}
+DEVICES = Path(__file__).resolve().parents[2] / "devices"
+
+
+def simulated_step(group: CableGroup, tick_s: float = 0.001) -> Callable[[float], GroupState]:
+    """`Rig.step` for a backend on its own simulated clock: poll it in `tick_s` steps."""
+    clock = {"now_s": 0.0}
+
+    def step(dt_s: float) -> GroupState:
+        end = clock["now_s"] + dt_s
+        state = group.poll(clock["now_s"])
+        while clock["now_s"] < end - 1e-12:
+            clock["now_s"] = min(end, clock["now_s"] + tick_s)
+            state = group.poll(clock["now_s"])
+        return state
+
+    return step
+
+
+@contextmanager
+def ideal_planar() -> Iterator[Rig]:
+    """The `ideal` backend (first-order cables, spring tension) on the planar arm's device file."""
+    config = load_device_file(DEVICES / "planar_arm.yaml").model_copy(update={"backend": "ideal"})
+    group = ideal.create(config)
+    try:
+        yield Rig(group=group, step=simulated_step(group), elastic_load=True, position_tolerance_m=0.001)
+    finally:
+        group.close()
+
+
+SIMULATED_FACTORIES: dict[str, Factory] = {"ideal": ideal_planar}
 
 FACTORIES: dict[str, Factory] = {**HARDWARE_FACTORIES, **SIMULATED_FACTORIES}
