@@ -18,11 +18,15 @@ from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError
 from spirob_fleet.mission.port import cable_index
 
-RELEASE_S = 0.25
-"""Time from the release to the curl command: the whip's swing out (about half a swing of the 1 m arm)."""
+RELEASE_S = 0.35
+"""Time from the release to the curl command: the whip's swing out (in simulation, 0.25 s curled the
+1 m arm before it reached a bar 14 cm out and 0.5 s after it had bounced off; 0.35 s wrapped it)."""
 
 HELD_CONTACT_N = 0.0
-"""The target is held when the arm presses on it with more than this after the curl (simulation)."""
+"""The target is held when the arm presses on it with more than this …"""
+HOLD_WINDOW_S = 0.3
+"""… at the end of the curl and in at least HOLD_FRACTION of the ticks of its last HOLD_WINDOW_S."""
+HOLD_FRACTION = 0.8
 
 
 class WhipCurlBehaviour(Behaviour):
@@ -50,6 +54,7 @@ class WhipCurlBehaviour(Behaviour):
         self.phase_s: dict[str, float] = {}
         self.peak_speed_m_s = 0.0
         self.peak_tension_n = 0.0
+        self.contacts: list[float] = []
         relax = [{"cable": names[i], "mode": "relaxed", "setpoint": 0.0} for i in self.curl]
         ctx.fleet.set_cables(device, relax)
         self._send_pull(ctx, 0.0)
@@ -92,10 +97,23 @@ class WhipCurlBehaviour(Behaviour):
                                             "setpoint": step.curl_tension_n} for i in self.curl])
             self._next(ctx, "curl")
             return Status.RUNNING
+        if t >= step.curl_time_s - HOLD_WINDOW_S:
+            self._sample_contact(ctx)
         if t < step.curl_time_s:
             return Status.RUNNING
         self._next(ctx, "done")
         return self._finish(ctx, state)
+
+    def _target(self, ctx: MissionContext) -> str | None:
+        target = self.step.target.object if self.step.target is not None else None
+        if target is None or not ctx.fleet.is_simulated(self.step.device):
+            return None
+        return ctx.scene_name(self.step.device, target)
+
+    def _sample_contact(self, ctx: MissionContext) -> None:
+        target = self._target(ctx)
+        if target is not None:
+            self.contacts.append(ctx.fleet.contact_force_n(self.step.device, target))
 
     def _finish(self, ctx: MissionContext, state) -> Status:
         step = self.step
@@ -107,15 +125,18 @@ class WhipCurlBehaviour(Behaviour):
             curl_length_m={self.names[i]: round(state.cables[i].length_m, 5) for i in self.curl},
             tip_speed_m_s=None,
         )
-        target = step.target.object if step.target is not None else None
-        if target is None or not ctx.fleet.is_simulated(step.device):
+        target = self._target(ctx)
+        if target is None:
             return self.succeed("whipped and curled (open loop)")
-        force = ctx.fleet.contact_force_n(step.device, ctx.scene_name(step.device, target))
-        held = force > HELD_CONTACT_N
-        self.measured.update(contact_force_n=round(force, 4), held=held)
+        force = ctx.fleet.contact_force_n(step.device, target)
+        touching = sum(c > HELD_CONTACT_N for c in self.contacts) / max(1, len(self.contacts))
+        held = force > HELD_CONTACT_N and touching >= HOLD_FRACTION
+        self.measured.update(contact_force_n=round(force, 4), contact_fraction=round(touching, 3), held=held)
         if not held:
-            return self.fail(f"curled, but {target!r} is not held (no contact)")
-        return self.succeed(f"{target!r} held ({force:.2f} N contact)")
+            return self.fail(f"curled, but {step.target.object!r} is not held "
+                             f"({force:.2f} N at the end, touching {100 * touching:.0f} % of the last "
+                             f"{HOLD_WINDOW_S:g} s)")
+        return self.succeed(f"{step.target.object!r} held ({force:.2f} N contact)")
 
     def stop(self, ctx: MissionContext) -> None:
         """Leave the curl on if it succeeded (the object is held); nothing else to undo."""
