@@ -73,6 +73,7 @@ class DroneLink(Actions, LinkLossHandling):
         self._acks: deque[tuple[int, int, int]] = deque(maxlen=64)  # (serial, command, result)
         self._ack_serial = 0
         self._texts: deque[str] = deque(maxlen=20)
+        self._text_count = 0  # STATUSTEXTs received so far (to find those that came after a command)
         self._lost_cbs: list[Callable[[LinkLost], None]] = []
         self._regained_cbs: list[Callable[[VehicleState], None]] = []
         self._stop = threading.Event()
@@ -233,7 +234,7 @@ class DroneLink(Actions, LinkLossHandling):
         per_try = timeout_s or o.command_timeout_s
         p = tuple(float(v) for v in params) + (0.0,) * (7 - len(params))
         with self._lock:
-            seen = self._ack_serial
+            seen, texts_before = self._ack_serial, self._text_count
         for attempt in range(o.command_retries):
             self.send("command_long_send", self.target_system, self.target_component, command, attempt, *p)
             deadline = self.clock() + per_try
@@ -246,7 +247,7 @@ class DroneLink(Actions, LinkLossHandling):
                     elif result[1] == mavlink.MAV_RESULT_ACCEPTED:
                         return result[1]
                     else:
-                        hint = self._texts[-1] if self._texts else None
+                        hint = " / ".join(self._texts_since(texts_before)) or None
                         raise CommandDenied(
                             "refused by the autopilot",
                             call=call,
@@ -269,6 +270,11 @@ class DroneLink(Actions, LinkLossHandling):
             args=args,
             hint="is the link one-way, or signing keys different?",
         )
+
+    def _texts_since(self, count: int) -> list[str]:
+        with self._lock:
+            fresh = self._text_count - count
+            return list(self._texts)[-fresh:] if fresh > 0 else []
 
     def _find_ack(self, command: int, after: int) -> tuple[int, int] | None:
         with self._lock:
@@ -392,6 +398,7 @@ class DroneLink(Actions, LinkLossHandling):
                 self._acks.append((self._ack_serial, m.command, m.result))
             elif kind == "STATUSTEXT":
                 self._texts.append(m.text)
+                self._text_count += 1
                 self.log(f"vehicle: {m.text}")
             self._changed.notify_all()
 
