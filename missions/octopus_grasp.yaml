@@ -2,9 +2,10 @@
 # with F1⁰ = −c1·p + c2·α + c0 on the holding cable, contact from the reaching motor's current,
 # wrapping (the holding torque ramped to zero), grasping, and a hold check.
 #   spirob-fleet mission run missions/octopus_grasp.yaml --local
-# The contact threshold below was set by missions/calibrate_contact.yaml (its largest no-contact
-# current × 1.1 at this F1⁰); delete `contact_current_a` to use the device's calibration store
-# (calibration/planar_arm.json) instead — profile-based and so more sensitive.
+# `contact_current_a` is a single threshold picked by hand from no-contact reaches of this arm in
+# simulation (it clears their current up to this object's contact pull at this F1⁰). Delete it to
+# use the device's calibration store instead (calibration/planar_arm.json, written by
+# missions/calibrate_contact.yaml): a threshold per pull and F1⁰, more sensitive and safer.
 name: octopus_grasp
 description: planar_arm reaches, wraps and grasps a 50 mm cylinder (held in place, as handed by a person)
 scene:
