@@ -74,8 +74,16 @@ class DroneBridge:
         if not self._stop.is_set():
             self._event_pub.put(json.dumps({"device": self.drone, **fields}))
 
+    def __enter__(self) -> DroneBridge:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
     def close(self) -> None:
         """Stop publishing and undeclare the publishers (the session stays the caller's to close)."""
+        if self._stop.is_set():
+            return
         self._stop.set()
         self._thread.join(timeout=1.0)
         self._pose_pub.undeclare()

@@ -2,22 +2,44 @@
 
 from __future__ import annotations
 
+import json
 import os
+import queue
 import signal
 import time
 
 import pytest
+import zenoh
 
 from spirob_fleet.drone import DroneLink, LinkLostError, LinkOptions
+from spirob_fleet.drone.bridge import DroneBridge
 from spirob_fleet.drone.config import LinkLoss
+from spirob_fleet.drone.zenoh_conf import peer_config
+from spirob_fleet.fleet.keys import FleetKeys
 
 
-def test_heartbeat_loss_is_detected_within_its_timeout_and_the_action_applied(vehicle_sim):
+def test_heartbeat_loss_is_detected_within_its_timeout_and_the_action_applied(vehicle_sim, tcp_port):
     sim = vehicle_sim("--prearm-delay", "0.2", "--time-scale", "2", "--gcs-failsafe", "0", "--gust", "0.5")
     timeout_s = 1.0
     opts = LinkOptions(connect_timeout_s=20, link_loss=LinkLoss(timeout_s=timeout_s, action="land"))
     lost, regained = [], []
-    with DroneLink(sim.url, opts) as link:
+    endpoint, keys = f"tcp/127.0.0.1:{tcp_port}", FleetKeys("test")
+    fleet = zenoh.open(peer_config(listen=[endpoint]))
+    engine = zenoh.open(peer_config(connect=[endpoint]))  # stands for the mission engine
+    events: queue.Queue = queue.Queue()
+    sub = engine.declare_subscriber(
+        keys.event("drone"), lambda s: events.put(json.loads(s.payload.to_bytes()))
+    )
+    try:
+        _fly_and_lose_the_link(sim, opts, lost, regained, fleet, keys, events, timeout_s)
+    finally:
+        sub.undeclare()
+        engine.close()
+        fleet.close()
+
+
+def _fly_and_lose_the_link(sim, opts, lost, regained, fleet, keys, events, timeout_s):
+    with DroneLink(sim.url, opts) as link, DroneBridge(link, fleet, keys, "drone", rate_hz=10):
         link.on_link_lost(lost.append)
         link.on_link_regained(regained.append)
         link.wait_for(lambda s: False, 0.3)
@@ -40,6 +62,9 @@ def test_heartbeat_loss_is_detected_within_its_timeout_and_the_action_applied(ve
             assert detected_after_s <= timeout_s + 1.0
             assert event.last_state.armed and event.last_state.mode == "guided"
             assert link.state().link_lost
+            published = events.get(timeout=5)  # the bridge tells the fleet too
+            assert published["event"] == "link_lost" and published["action"] == "land"
+            assert published["heartbeat_age_s"] > timeout_s
         finally:
             os.kill(sim.proc.pid, signal.SIGCONT)
         assert link.wait_for(lambda s: not s.link_lost, 10.0, raise_on_link_loss=False) is not None
