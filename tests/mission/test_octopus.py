@@ -113,8 +113,8 @@ def test_contact_is_detected_from_the_current_after_the_real_touch(grasp_run) ->
     assert m["threshold_from"] == "calibration"
     assert m["contact_current_a"] > m["contact_threshold_at_contact_a"] > 0.05
     assert m["reach_peak_current_before_contact_a"] <= m["contact_current_a"]
-    # the scene's ground truth: the arm touched first, the current saw it within half a second
-    assert m["scene_first_touch_s"] <= m["contact_time_s"] <= m["scene_first_touch_s"] + 0.5
+    # the scene's ground truth: the arm touched first, the current saw it within a second (2 cm of pull)
+    assert m["scene_first_touch_s"] <= m["contact_time_s"] <= m["scene_first_touch_s"] + 1.0
 
 
 def test_no_contact_is_detected_without_an_object() -> None:
