@@ -392,8 +392,10 @@ class DroneLink(Actions, LinkLossHandling):
                 if kind == "LOCAL_POSITION_NED":
                     self._last_pos_s = now
             elif kind == "COMMAND_ACK":
-                if getattr(m, "target_system", 0) not in (0, self.options.source_system):
-                    return  # an ack for the forwarded ground station
+                if getattr(m, "target_system", 0) not in (0, self.options.source_system) or getattr(
+                    m, "target_component", 0
+                ) not in (0, self.options.source_component):
+                    return  # an ack for another ground station (the forwarded one, another process)
                 self._ack_serial += 1
                 self._acks.append((self._ack_serial, m.command, m.result))
             elif kind == "STATUSTEXT":

@@ -39,3 +39,16 @@ def test_forwarded_ground_station_sees_everything_and_commands_through_a_signed_
             assert link.forwarder.passed_through >= 1 and link.forwarder.forwarded > 5
     finally:
         gcs.close()
+
+
+def test_two_links_share_one_vehicle_without_taking_each_others_acks(vehicle_sim):
+    sim = vehicle_sim("--prearm-delay", "0.2")
+    mission = DroneLink(sim.url, LinkOptions(connect_timeout_s=20))  # component 190
+    bridge = DroneLink(sim.url, LinkOptions(connect_timeout_s=20, source_component=195))
+    with mission, bridge:
+        mission.wait_for(lambda s: False, 0.3)
+        mission.set_mode("guided")
+        assert bridge.wait_for(lambda s: s.mode == "guided", 5.0) is not None  # both see the vehicle
+        assert bridge._find_ack(DO_SET_MODE, 0) is None  # the ack was addressed to the mission's link
+        bridge.set_mode("loiter")
+        assert mission.wait_for(lambda s: s.mode == "loiter", 5.0) is not None
