@@ -194,7 +194,7 @@ def _open_zenoh(args: argparse.Namespace) -> Any:
     return zenoh.open(peer_config(listen=args.zenoh_listen, connect=args.zenoh_connect))
 
 
-def _link(args: argparse.Namespace, source_component: int | None = None) -> Any:
+def _link(args: argparse.Namespace, **overrides: Any) -> Any:
     from spirob_fleet.drone.config import LinkOptions
     from spirob_fleet.drone.link import DroneLink
 
@@ -211,8 +211,8 @@ def _link(args: argparse.Namespace, source_component: int | None = None) -> Any:
         raise ConfigError("say which vehicle: --device devices/drone.yaml or --url udp:127.0.0.1:14550")
     if args.timeout is not None:
         opts = opts.model_copy(update={"connect_timeout_s": args.timeout})
-    if source_component is not None:
-        opts = opts.model_copy(update={"source_component": source_component})
+    if overrides:
+        opts = opts.model_copy(update=overrides)
     return DroneLink(url, opts, key, baud=baud, log=lambda t: print(t, file=sys.stderr, flush=True))
 
 
@@ -302,8 +302,9 @@ def _cmd_bridge(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     session = _open_zenoh(args)
     try:
-        # its own component id, so acks meant for the mission's link (component 190) are not taken as its own
-        with _link(args, source_component=BRIDGE_COMPONENT) as link:
+        # its own component id, so acks meant for the mission's link (component 190) are not taken as its
+        # own; no GCS heartbeat once connected, so the vehicle's GCS failsafe follows the controlling link
+        with _link(args, source_component=BRIDGE_COMPONENT, gcs_heartbeat_hz=0.0) as link:
             bridge = DroneBridge(link, session, FleetKeys(args.fleet), name, rate_hz=args.rate_hz)
             try:
                 stop.wait(args.duration)

@@ -103,7 +103,9 @@ class LinkOptions(_Frozen):
     connect_timeout_s: float = Field(10.0, gt=0, le=300)
     command_timeout_s: float = Field(1.5, gt=0, le=30, description="per attempt; commands are retried")
     command_retries: int = Field(3, ge=1, le=10)
-    gcs_heartbeat_hz: float = Field(1.0, ge=0, le=10)
+    gcs_heartbeat_hz: float = Field(
+        1.0, ge=0, le=10, description="0: only until the vehicle is heard (a watcher, not the controller)"
+    )
     telemetry_hz: float = Field(20.0, gt=0, le=100, description="asked with MAV_CMD_SET_MESSAGE_INTERVAL")
     setpoint_hz: float = Field(5.0, ge=0, le=50, description="re-send the position target (PX4 needs > 2)")
     link_loss: LinkLoss = LinkLoss()
