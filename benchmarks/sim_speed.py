@@ -27,6 +27,7 @@ import platform  # noqa: E402
 import time  # noqa: E402
 
 import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
 
 ROOT = _HERE.parent
 sys.path.insert(0, str(ROOT))
@@ -51,13 +52,39 @@ def _start_motion(group) -> None:
     group.command(commands)
 
 
+def ticks_per_poll_for(poll_hz: float) -> int:
+    """Motor ticks between two polls."""
+    return max(1, round(1000.0 / poll_hz))
+
+
+class _CtrlLog:
+    """A 'drive' stepped after the real one: copies the controls it set, tick by tick."""
+
+    def __init__(self, data: mujoco.MjData, rows: int) -> None:
+        self.ctrl = data.ctrl
+        self.rows = np.zeros((rows, data.ctrl.shape[0]))
+        self.count = 0
+
+    def step(self, dt_s: float) -> None:
+        """Record this tick's controls."""
+        del dt_s
+        self.rows[self.count] = self.ctrl
+        self.count += 1
+
+    def rebind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        """Follow a recompiled model."""
+        del model
+        self.ctrl = data.ctrl
+
+
 def measure(device: str, sim_s: float, poll_hz: float | None, chunk_ticks: int) -> dict:
     """Our RTF through poll(), and the bare mj_step's on the same model, in interleaved chunks.
 
     Each chunk first copies the world's state into a second MjData (untimed), then runs `chunk_ticks`
-    of ours through poll() (timed), then the same number of bare `mj_step`s from the copied state with
-    the controls the motors had at the chunk's start (timed). Both halves of a chunk see the same
-    machine load and nearly the same trajectory; the ratio is taken over the sums.
+    of ours through poll() (timed; a last "drive" copies each tick's controls into a log, which
+    counts against us), then replays the same ticks with bare `mj_step` from the copied state and the
+    logged controls (timed; the one ctrl copy a replay needs). Both halves of a chunk see the same
+    machine load and the same trajectory; the ratio is taken over the sums.
     """
     config = load_device_file(ROOT / "devices" / f"{device}.yaml")
     poll_hz = poll_hz or config.telemetry_hz
@@ -67,7 +94,9 @@ def measure(device: str, sim_s: float, poll_hz: float | None, chunk_ticks: int) 
         world = group.world
         model = world.model
         bare = mujoco.MjData(model)
-        ticks_per_poll = max(1, round(1000.0 / poll_hz))
+        log = _CtrlLog(world.data, chunk_ticks + ticks_per_poll_for(poll_hz))
+        world.drives.append(log)
+        ticks_per_poll = ticks_per_poll_for(poll_hz)
         ours_s = bare_s = 0.0
         contacts = 0
         ticks = 0
@@ -77,6 +106,7 @@ def measure(device: str, sim_s: float, poll_hz: float | None, chunk_ticks: int) 
         perf = time.perf_counter
         while ticks < sim_s * 1000:
             mujoco.mj_copyData(bare, model, world.data)
+            log.count = 0
             wall0 = perf()
             for _ in range(chunk_ticks // ticks_per_poll):
                 t += ticks_per_poll * 0.001
@@ -84,8 +114,11 @@ def measure(device: str, sim_s: float, poll_hz: float | None, chunk_ticks: int) 
             ours_s += perf() - wall0
             n = round(world.time_s * 1000) - ticks
             contacts += world.data.ncon * n
+            rows = log.rows
+            ctrl = bare.ctrl
             wall0 = perf()
-            for _ in range(n):
+            for k in range(n):
+                ctrl[:] = rows[k]
                 step(model, bare, sub)
             bare_s += perf() - wall0
             ticks += n

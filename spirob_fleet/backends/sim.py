@@ -97,10 +97,9 @@ class SimCableGroup(CableGroupBase):
                           options.position_bandwidth_rad_s)
         self.bank = MotorBank(specs, self._radius, gains,
                               max_pull_n=[c.limits.max_tension_n for c in config.cables])
-        model = self.world.model
-        actuators = [[self._actuator_of(t) for t in tids] for tids in self._tendons]
-        self.drive = CableDrive(model, self.world.data, self.bank, self._tendons, actuators)
+        self.drive = CableDrive(self.world.model, self.world.data, self.bank, self._spools(config))
         self.world.drives.append(self.drive)
+        self.world.set_joint_armature(self.drive.spool_inertia_kg())
         self.sensors = MotorSensors(specs, self._radius, [c.direction for c in config.cables], self.rng,
                                     options.current_noise_units, options.angle_noise_ticks)
         self._kt = [s.torque_constant_nm_a for s in specs]
@@ -140,9 +139,7 @@ class SimCableGroup(CableGroupBase):
         if self.bank is None:
             return self._read_sliders()
         b = self.bank
-        fb = self.sensors.encode(b.angle, b.speed, b.current, self.world.time_s)
-        length, speed, tension, current = self.sensors.decode(fb)
-        return [CableReading(length[i], speed[i], tension[i], current[i], fb.temp_c[i]) for i in range(b.n)]
+        return [CableReading(*r) for r in self.sensors.read(b.angle, b.speed, b.current, self.world.time_s)]
 
     # --- the world's extras -------------------------------------------------------------------
     def set_mount_pose(self, position_m: tuple[float, float, float],
@@ -193,13 +190,12 @@ class SimCableGroup(CableGroupBase):
         self._apply_sliders()
 
     # --- internals ----------------------------------------------------------------------------
-    def _actuator_of(self, tendon_id: int) -> int:
-        model = self.world.model
-        for a in range(model.nu):
-            if int(model.actuator_trnid[a, 0]) == tendon_id and \
-                    int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_TENDON):
-                return a
-        raise ConfigError(f"tendon {tendon_id} has no motor in the model")
+    def _spools(self, config: DeviceConfig) -> list:
+        spools = self.world.spools
+        if self.scene != "gripper":
+            return spools  # one per cable, in the design's order (checked by _tendon_map)
+        by_name = {s.name: s for s in spools}
+        return [by_name[c.group or c.name] for c in config.cables]
 
     def _apply_sliders(self) -> None:
         scale = self.world.scale

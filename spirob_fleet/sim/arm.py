@@ -13,8 +13,8 @@ sideways zigzag at those corners. The ball's spring is isotropic, so twist about
 bending stiffness (the elastic axis' torsional stiffness G·J/ℓ is 2/3 of it for TPU; ignored).
 Neighbours do not collide otherwise (MuJoCo filters parent–child contacts).
 Cables: spatial tendons through a site at each hole, knotted on the tip unit and leaving the base
-through an exit site on the root, each with a motor actuator (force on the tendon, negative
-pulls).
+through an exit site on the root; each is length-limited (a cable cannot stretch) and ends on a
+spool (spirob_fleet.sim.spools) or, for the micro gripper, on a slider.
 
 The root frame's −x axis is the arm's direction from base to tip.
 """
@@ -105,12 +105,14 @@ class ArmHandle:
     tendon_ids: list[int] = field(default_factory=list)
     actuator_ids: list[int] = field(default_factory=list)
     geom_ids: frozenset[int] = frozenset()
+    tendon_specs: list = field(default_factory=list)  # the MjsTendon of each cable (spools extend them)
+    exit_positions_m: list = field(default_factory=list)  # exit site of each cable, root frame
+    root_spec: object = None
 
     def resolve(self, model: mujoco.MjModel) -> None:
         """Look up the ids of this arm's bodies, tendons, actuators and geoms in a compiled model."""
         self.body_ids = np.array([model.body(n).id for n in self.body_names], int)
         self.tendon_ids = [model.tendon(n).id for n in self.tendon_names]
-        self.actuator_ids = [model.actuator(n).id for n in self.actuator_names]
         bodies = set(self.body_ids.tolist())
         self.geom_ids = frozenset(g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in bodies)
 
@@ -174,20 +176,22 @@ def add_arm(spec: mujoco.MjSpec, design, prefix: str, parent: mujoco.MjsBody,
     if n > 1:  # the clamped base unit is welded to its parent, so MuJoCo's parent filter misses this pair
         spec.add_exclude(bodyname1=body_names[n - 1], bodyname2=body_names[n - 2])
     base = units[n - 1]
-    tendon_names, actuator_names = [], []
+    tendon_names, tendons, exits = [], [], []
     for c in range(n_cables):
         exit_pos = [0.01 * options.scale, *base.hole_positions_m[c][1:].tolist()]
         root.add_site(name=f"{prefix}exit{c}", pos=exit_pos, size=[0.001 * options.scale])
         tname = f"{prefix}cable{c}"
         tendon = spec.add_tendon(name=tname, frictionloss=options.cable_friction_n * options.scale**2,
-                                 width=0.0005 * options.scale, rgba=[0.9, 0.9, 0.9, 1])
+                                 width=0.0005 * options.scale, rgba=[0.9, 0.9, 0.9, 1],
+                                 limited=mujoco.mjtLimited.mjLIMITED_TRUE, range=[0.0, 100.0 * options.scale],
+                                 solref_limit=contact_solref(options.substeps),
+                                 solimp_limit=contact_solimp(options.scale))
         for i in range(n):
             tendon.wrap_site(f"{prefix}h{i}_{c}")
         tendon.wrap_site(f"{prefix}exit{c}")
         tendon_names.append(tname)
-        if options.with_motors:
-            aname = f"{prefix}motor{c}"
-            spec.add_actuator(name=aname, trntype=mujoco.mjtTrn.mjTRN_TENDON, target=tname)
-            actuator_names.append(aname)
+        tendons.append(tendon)
+        exits.append(tuple(exit_pos))
     return ArmHandle(prefix=prefix, n_units=n, n_cables=n_cables, scale=options.scale, body_names=body_names,
-                     tendon_names=tendon_names, actuator_names=actuator_names, root_name=f"{prefix}root")
+                     tendon_names=tendon_names, actuator_names=[], root_name=f"{prefix}root",
+                     tendon_specs=tendons, exit_positions_m=exits, root_spec=root)

@@ -6,7 +6,8 @@
 - hanging: a 3-cable arm hanging under a moving mount, gravity on (Figure 5, the drone)
 - gripper: N 3-cable arms evenly on a circle under a moving mount; each arm's cable 0 faces
            outwards (the outer group: pulling it curls the arms outwards), cables 1 and 2 face
-           inwards (the inner group: pulling them uncurls the arms and bends them in) (Figure 6A)
+           inwards (the inner group: pulling them uncurls the arms and bends them in) (Figure 6A);
+           one spool in the mount winds all of a group's cables
 - micro:   the 2-cable micro gripper, scaled up by `model_scale` so that its tiny tip is stable at
            1 ms (lengths, forces and contact forces are scaled back when read); its cables end on
            the pen's sliders (tendon length limits), not on motors (Figure 4)
@@ -22,6 +23,7 @@ import mujoco
 from spirob_fleet.errors import SceneError
 from spirob_fleet.sim.arm import FLOOR_BIT, ArmHandle, ArmOptions, add_arm, contact_solimp, contact_solref
 from spirob_fleet.sim.options import SimOptions
+from spirob_fleet.sim.spools import SpoolHandle, add_spool
 from spirob_fleet.sim.world import MOTOR_TICK_S, SceneParts
 
 MICRO_DEFAULT_SCALE = 40.0
@@ -40,6 +42,12 @@ def _quat_mul(q: tuple[float, ...], r: tuple[float, ...]) -> tuple[float, float,
 
 def _about_z(angle_rad: float) -> tuple[float, float, float, float]:
     return (math.cos(angle_rad / 2), 0.0, 0.0, math.sin(angle_rad / 2))
+
+
+def _rotate(q: tuple[float, ...], v: tuple[float, ...]) -> tuple[float, float, float]:
+    w, x, y, z = _quat_mul(_quat_mul(q, (0.0, *v)), (q[0], -q[1], -q[2], -q[3]))
+    del w
+    return (x, y, z)
 
 
 POINT_DOWN = (math.cos(-math.pi / 4), 0.0, math.sin(-math.pi / 4), 0.0)
@@ -96,6 +104,13 @@ def build(kind: str, design: Any, options: SimOptions) -> SceneParts:
     return builders[kind](design, options)
 
 
+def _own_spools(spec: mujoco.MjSpec, arm: ArmHandle, scale: float = 1.0) -> list[SpoolHandle]:
+    """One spool per cable, behind the arm's root, pulling along the root's +x."""
+    return [add_spool(spec, arm.root_spec, f"{arm.prefix}spool{c}", (1.0, 0.0, 0.0),
+                      [(arm.tendon_specs[c], arm.exit_positions_m[c])], scale)
+            for c in range(arm.n_cables)]
+
+
 def table(design: Any, options: SimOptions, scale: float = 1.0, with_motors: bool = True) -> SceneParts:
     """The 2-cable arm on a table: base clamped at the origin, the arm along +x, objects around."""
     substeps = options.substeps or 1
@@ -104,7 +119,8 @@ def table(design: Any, options: SimOptions, scale: float = 1.0, with_motors: boo
     root_pos = (0.0, 0.0, base_half_depth + 0.001 * scale)
     arm = add_arm(spec, design, "", spec.worldbody, root_pos, _about_z(math.pi),
                   _arm_options(options, scale, with_motors, substeps, floor_contact=False))
-    return SceneParts(spec, [arm], None, substeps, scale, list(options.objects))
+    spools = _own_spools(spec, arm, scale) if with_motors else []
+    return SceneParts(spec, [arm], None, substeps, scale, list(options.objects), spools)
 
 
 def hanging(design: Any, options: SimOptions) -> SceneParts:
@@ -117,7 +133,7 @@ def hanging(design: Any, options: SimOptions) -> SceneParts:
                    contype=0, conaffinity=0, rgba=[0.2, 0.2, 0.2, 1])
     arm = add_arm(spec, design, "", mount, (0.0, 0.0, 0.0), POINT_DOWN,
                   _arm_options(options, 1.0, True, substeps))
-    return SceneParts(spec, [arm], MOUNT_NAME, substeps, 1.0, list(options.objects))
+    return SceneParts(spec, [arm], MOUNT_NAME, substeps, 1.0, list(options.objects), _own_spools(spec, arm))
 
 
 def gripper(design: Any, options: SimOptions) -> SceneParts:
@@ -137,7 +153,19 @@ def gripper(design: Any, options: SimOptions) -> SceneParts:
         quat = _quat_mul(_about_z(phi + math.pi), POINT_DOWN)
         pos = (r * math.cos(phi), r * math.sin(phi), 0.0)
         arms.append(add_arm(spec, design, f"a{k}_", mount, pos, quat, opts))
-    return SceneParts(spec, arms, MOUNT_NAME, substeps, 1.0, list(options.objects))
+    # one spool per group in the mount, pulling up (every arm's root +x): outer = cable 0, inner = 1 and 2
+    spools = []
+    for group, cables in (("outer", (0,)), ("inner", (1, 2))):
+        ends = []
+        for k, arm in enumerate(arms):
+            phi = 2 * math.pi * k / options.arms
+            quat = _quat_mul(_about_z(phi + math.pi), POINT_DOWN)
+            origin = (r * math.cos(phi), r * math.sin(phi), 0.0)
+            for c in cables:
+                local = _rotate(quat, arm.exit_positions_m[c])
+                ends.append((arm.tendon_specs[c], tuple(o + v for o, v in zip(origin, local, strict=True))))
+        spools.append(add_spool(spec, mount, group, (0.0, 0.0, 1.0), ends))
+    return SceneParts(spec, arms, MOUNT_NAME, substeps, 1.0, list(options.objects), spools)
 
 
 def micro(design: Any, options: SimOptions) -> SceneParts:

@@ -65,6 +65,12 @@ class MotorSensors:
         self._radius = self.spool_radius_m.tolist()
         self._direction = [int(v) for v in self.direction]
         self._resistance = self.resistance_ohm.tolist()
+        self._consts = [
+            (-d, g * ENCODER_TICKS / (2 * math.pi), g * 60 / (2 * math.pi), upa, fs,
+             2 * math.pi / ENCODER_TICKS / g * r, 2 * math.pi / 60 / g * r, d * kt / r, rep)
+            for d, g, upa, fs, r, kt, rep in zip(self._direction, self._gear, self._units_per_a,
+                                                 self._full_scale, self._radius, self._kt, self._reports_temp,
+                                                 strict=True)]
         self._uniforms: list[float] = []  # noise drawn from `rng` in batches (a draw per call costs µs)
         self._normals: list[float] = []
 
@@ -91,6 +97,30 @@ class MotorSensors:
         self._heat(current_a, now_s)
         temp = [float(round(self.temp_c[i])) if self._reports_temp[i] else math.nan for i in range(n)]
         return Feedback(turns, angles, rpms, units, temp)
+
+    def read(self, angle_rad: Sequence[float], speed_rad_s: Sequence[float], current_a: Sequence[float],
+             now_s: float) -> list[tuple[float, float, float, float, float]]:
+        """encode() then decode() in one pass: (length_m, speed_m_s, tension_n, current_a, temp_c) per motor.
+
+        The same quantisation and the same noise draws as the two steps, for the per-poll path.
+        """
+        k = self.angle_noise_ticks
+        sigma = self.current_noise_units
+        self._heat(current_a, now_s)
+        out = []
+        for i, (sign, tick_scale, rpm_scale, units_per_a, fs, m_per_tick, m_s_per_rpm, tension_per_a,
+                reports) in enumerate(self._consts):
+            jitter = math.floor(self._uniform() * (2 * k + 1)) - k if k else 0
+            noise = sigma * self._normal() if sigma else 0.0
+            ticks = math.floor(sign * angle_rad[i] * tick_scale + jitter)
+            rpm = round(sign * speed_rad_s[i] * rpm_scale)
+            raw = round(sign * current_a[i] * units_per_a + noise)
+            raw = fs if raw > fs else -fs if raw < -fs else raw
+            current = raw / units_per_a
+            temp = float(round(self.temp_c[i])) if reports else math.nan
+            out.append((sign * ticks * m_per_tick, sign * rpm * m_s_per_rpm, current * tension_per_a, current,
+                        temp))
+        return out
 
     def decode(self, fb: Feedback) -> tuple[list[float], list[float], list[float], list[float]]:
         """Cable units from feedback: length_m (paid out), speed_m_s, tension_n, current_a (motor's sense).

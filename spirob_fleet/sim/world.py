@@ -20,6 +20,7 @@ from spirob_fleet.errors import SceneError
 from spirob_fleet.sim.arm import ArmHandle, contact_solimp, contact_solref
 from spirob_fleet.sim.drive import CableDrive
 from spirob_fleet.sim.objects import add_object, parse_object, scaled
+from spirob_fleet.sim.spools import SpoolHandle
 
 MOTOR_TICK_S = 0.001
 OVERLAP_TOLERANCE_M = 1e-4
@@ -35,6 +36,7 @@ class SceneParts:
     substeps: int = 1
     scale: float = 1.0
     objects: list[Any] = field(default_factory=list)
+    spools: list[SpoolHandle] = field(default_factory=list)
 
 
 class World:
@@ -43,6 +45,7 @@ class World:
     def __init__(self, parts: SceneParts) -> None:
         self.spec = parts.spec
         self.arms = parts.arms
+        self.spools = parts.spools
         self.scale = parts.scale
         self.substeps = parts.substeps
         self.spec.option.timestep = MOTOR_TICK_S / parts.substeps
@@ -52,7 +55,8 @@ class World:
         self._mount_id = -1 if parts.mount is None else int(self.model.body(parts.mount).mocapid[0])
         self.drives: list[CableDrive] = []
         self.bindings: list[Any] = []  # things with rebind(model, data) that are not stepped
-        self._bad_qacc_seen = 0
+        self._unstable: str | None = None
+        self._watch_warnings()
         self._objects: dict[str, Any] = {}
         self._object_geoms: dict[str, frozenset[int]] = {}
         mujoco.mj_forward(self.model, self.data)
@@ -68,10 +72,16 @@ class World:
     def step(self, n: int = 1) -> None:
         """Advance `n` motor ticks (1 ms each)."""
         m, d, sub, drives = self.model, self.data, self.substeps, self.drives
+        expected = d.time + n * MOTOR_TICK_S
         for _ in range(n):
             for drive in drives:
                 drive.step(MOTOR_TICK_S)
             mujoco.mj_step(m, d, sub)
+        if d.time < expected - 0.5 * MOTOR_TICK_S and self._unstable is None:
+            # MuJoCo resets the state (and its clock) when it meets NaN or huge values
+            self._unstable = (f"simulation unstable before t = {expected:.3f} s (NaN or huge position, "
+                              f"velocity or acceleration); MuJoCo reset the model to its start pose")
+            d.time = expected
 
     def step_until(self, t_s: float) -> None:
         """Advance whole ticks until the simulated time reaches `t_s`."""
@@ -100,20 +110,23 @@ class World:
         wall = clock() - start_wall
         return (self.time_s - start_sim) / wall if wall > 0 else float("inf")
 
+    def set_joint_armature(self, armature: dict[str, float]) -> None:
+        """Set the armature of named joints in the spec and recompile (e.g. a spool's rotor inertia)."""
+        for name, value in armature.items():
+            self.spec.joint(name).armature = value
+        self._recompile()
+
     def instability(self) -> str | None:
         """Why the physics went unstable since the last clear (MuJoCo reset the state), or None."""
-        if self._bad_count() > self._bad_qacc_seen:
-            return (f"simulation unstable at t = {self.time_s:.3f} s (NaN or huge position, velocity or "
-                    f"acceleration); MuJoCo reset the model to its start pose")
-        return None
-
-    def _bad_count(self) -> int:
-        w, kinds = self.data.warning, mujoco.mjtWarning
-        return sum(w[k].number for k in (kinds.mjWARN_BADQPOS, kinds.mjWARN_BADQVEL, kinds.mjWARN_BADQACC))
+        if self._unstable is None and sum(s.number for s in self._warnings) > self._warned:
+            self._unstable = (f"simulation unstable before t = {self.time_s:.3f} s (NaN or huge position, "
+                              f"velocity or acceleration); MuJoCo reset the model to its start pose")
+        return self._unstable
 
     def clear_instability(self) -> None:
         """Acknowledge the instabilities seen so far."""
-        self._bad_qacc_seen = self._bad_count()
+        self._unstable = None
+        self._warned = sum(s.number for s in self._warnings)
 
     # --- mount --------------------------------------------------------------------------------
     def set_mount_pose(self, position_m: Sequence[float], quat_wxyz: Sequence[float]) -> None:
@@ -219,14 +232,23 @@ class World:
             i += 1
         return f"{kind}{i}"
 
+    def _watch_warnings(self) -> None:
+        """Live views of the instability counters (MuJoCo clears them on reset: hence also the clock)."""
+        kinds = mujoco.mjtWarning
+        self._warnings = [self.data.warning[k] for k in (kinds.mjWARN_BADQPOS, kinds.mjWARN_BADQVEL,
+                                                         kinds.mjWARN_BADQACC)]
+        self._warned = sum(s.number for s in self._warnings)
+
     def _resolve(self) -> None:
         for arm in self.arms:
             arm.resolve(self.model)
+        for spool in self.spools:
+            spool.resolve(self.model)
 
     def _recompile(self) -> None:
         self.model, self.data = self.spec.recompile(self.model, self.data)
         self._resolve()
-        self._bad_qacc_seen = min(self._bad_qacc_seen, self._bad_count())
+        self._watch_warnings()
         for bound in (*self.drives, *self.bindings):
             bound.rebind(self.model, self.data)
         mujoco.mj_forward(self.model, self.data)

@@ -70,6 +70,10 @@ def test_feedback_is_quantised_counted_and_seeded():
     assert current_a[0] == pytest.approx(1.2, abs=0.01) and current_a[1] == pytest.approx(4.0, abs=0.05)
     assert tension[0] == pytest.approx(1.2 * GM6020.torque_constant_nm_a / 0.015, rel=0.02)
     assert np.isnan(fb.temp_c[1]) and not np.isnan(fb.temp_c[0])
+    fused = MotorSensors([GM6020, M2006], [0.015, 0.01], [1, -1], np.random.default_rng(7))
+    for row, *expected in zip(fused.read(angle, speed, current, 0.0), length, speed_m_s, tension, current_a,
+                              strict=True):
+        assert row[:4] == pytest.approx(expected)  # the per-poll path reads the same frames
     _, again = frame(7)
     _, other = frame(8)
     assert fb.current_units == again.current_units
@@ -87,6 +91,6 @@ def test_paying_out_faster_than_the_arm_follows_leaves_the_cable_slack(planar):
     geometric = float(planar.drive.cable_length_m()[1])
     assert reported == pytest.approx(0.05 * 0.5, rel=0.1)  # the spool paid out at the set speed
     assert abs(geometric) < 0.002  # ... but the straight arm did not move: the cable is slack
-    assert planar.drive.slack[1] and planar.drive.tension_n[1] == 0.0
+    assert planar.drive.slack()[1] and planar.drive.tension_n()[1] == 0.0
     # the reading is torque / radius: only the current that turns the spool against its friction
     assert abs(state.cables[1].tension_n) < 1.5 * GM6020.friction_nm / 0.015
