@@ -67,7 +67,7 @@ class EggSpec(_Object):
 
 
 class TreeSpec(_Object):
-    """A trunk standing on its base, with `branches` capsule branches rising at 45° around it."""
+    """A trunk on a flat base disc, with `branches` capsule branches rising at 45° around it."""
 
     kind: Literal["tree"] = "tree"
     branches: Literal[2, 4, 8, 16] = 4
@@ -75,6 +75,8 @@ class TreeSpec(_Object):
     trunk_diameter_m: PositiveLength = 0.012
     branch_length_m: PositiveLength = 0.07
     branch_diameter_m: PositiveLength = 0.006
+    base_diameter_m: PositiveLength = 0.08
+    base_height_m: PositiveLength = 0.006
 
 
 class PotSpec(_Object):
@@ -135,6 +137,7 @@ def volume_m3(obj: Any) -> float:
         return math.pi * obj.diameter_m**2 * obj.length_m / 6
     if obj.kind == "tree":
         trunk = math.pi * obj.trunk_diameter_m**2 / 4 * obj.trunk_height_m
+        trunk += math.pi * obj.base_diameter_m**2 / 4 * obj.base_height_m
         return trunk + obj.branches * math.pi * obj.branch_diameter_m**2 / 4 * obj.branch_length_m
     base = math.pi * obj.diameter_m**2 / 4 * obj.wall_m
     return base + math.pi * obj.diameter_m * obj.height_m * obj.wall_m
@@ -174,7 +177,9 @@ def _geoms(obj: Any):
         yield g.mjGEOM_ELLIPSOID, [r, r, obj.length_m / 2], {}, volume_m3(obj)
     elif obj.kind == "tree":
         h, rt = obj.trunk_height_m, obj.trunk_diameter_m / 2
-        yield g.mjGEOM_CAPSULE, [rt, 0, 0], {"fromto": [0, 0, rt, 0, 0, h]}, math.pi * rt**2 * h
+        rb0, hb = obj.base_diameter_m / 2, obj.base_height_m
+        yield g.mjGEOM_CYLINDER, [rb0, hb / 2, 0], {"pos": [0, 0, hb / 2]}, math.pi * rb0**2 * hb
+        yield g.mjGEOM_CAPSULE, [rt, 0, 0], {"fromto": [0, 0, hb + rt, 0, 0, h]}, math.pi * rt**2 * h
         rb, lb = obj.branch_diameter_m / 2, obj.branch_length_m
         for i in range(obj.branches):
             z = h * (0.35 + 0.6 * (i + 0.5) / obj.branches)

@@ -140,6 +140,9 @@ def gripper(design: Any, options: SimOptions) -> SceneParts:
     """N 3-cable arms evenly on a circle under a moving mount, cable 0 of each facing outwards."""
     substeps = options.substeps or 1
     spec = _new_spec(options, 1.0)
+    # the two shared spools tie all six arms into one block of the primal (Newton) system, which then
+    # factorises densely (~3 ms a step); the dual PGS solver works on the few cable/contact rows (~0.8 ms)
+    spec.option.solver = mujoco.mjtSolver.mjSOL_PGS
     start = options.mount_position_m or (0.0, 0.0, design.straight_length_m + 0.05)
     mount = spec.worldbody.add_body(name=MOUNT_NAME, mocap=True, pos=list(start))
     r = options.circle_radius_m
