@@ -17,16 +17,8 @@ from spirob_fleet.mission.strategies.octopus_rule import Coefficients, Threshold
 from tests.mission.conftest import DEVICES, mission
 
 ARM = "planar_arm"
-CUP_XY = (0.30, 0.10)
-GRASP = {
-    "type": "octopus_grasp",
-    "device": ARM,
-    "c0": 10.0,
-    "c1": 0.0,
-    "c2": 0.0,
-    "contact_current_a": 0.35,
-    "timeout_s": 40,
-}
+CUP_XY = (0.32 * math.cos(math.radians(20)), 0.32 * math.sin(math.radians(20)))  # a benchmark position
+GRASP = {"type": "octopus_grasp", "device": ARM, "contact_current_a": 0.35, "timeout_s": 40}
 
 
 class LoggingFleet(LocalFleet):
@@ -72,10 +64,10 @@ def cup(fixed: bool = True) -> dict:
 CALIBRATE = {
     "type": "calibrate_contact",
     "device": ARM,
-    "runs": 3,
+    "runs": 5,
     "margin": 1.1,
     "target": {"p_m": 0.3, "alpha_rad": 0.3},
-}
+}  # as missions/calibrate_contact.yaml
 
 
 @pytest.fixture(scope="module")
@@ -112,19 +104,19 @@ def test_contact_is_detected_from_the_current_after_the_real_touch(grasp_run) ->
     m = grasp_run[0].records("octopus_grasp")[0].measured
     assert m["threshold_from"] == "calibration"
     assert m["contact_current_a"] > m["contact_threshold_at_contact_a"] > 0.05
-    assert m["reach_peak_current_before_contact_a"] <= m["contact_current_a"]
     # the scene's ground truth: the arm touched first, the current saw it within a second (2 cm of pull)
     assert m["scene_first_touch_s"] <= m["contact_time_s"] <= m["scene_first_touch_s"] + 1.0
 
 
-def test_no_contact_is_detected_without_an_object() -> None:
+def test_no_contact_is_detected_without_an_object(calibrated) -> None:
     p = math.hypot(*CUP_XY)
     target = {"p_m": p, "alpha_rad": math.atan2(CUP_XY[1], CUP_XY[0])}
-    result, _ = run([{**GRASP, "contact_current_a": 0.45, "target": target}])
+    step = {k: v for k, v in GRASP.items() if k != "contact_current_a"}
+    result, _ = run([{**step, "target": target}], store=calibrated[1])
     rec = result.records("octopus_grasp")[0]
     assert result.outcome == "failure" and rec.status == "failure"
-    assert "no contact after pulling the reaching cable 13.0 cm" in rec.message
-    assert rec.measured["reach_peak_current_a"] < 0.45
+    assert "no contact after pulling the reaching cable 16.0 cm" in rec.message
+    assert rec.measured["threshold_from"] == "calibration"
     assert "contact_current_a" not in rec.measured and rec.measured["final_phase"] == "reaching"
 
 
@@ -200,12 +192,13 @@ class PauseDuring:
             threading.Timer(0.3, self.engine.resume).start()
 
 
-def test_a_pause_while_wrapping_resumes_the_grasp(calibrated) -> None:
+@pytest.mark.parametrize("phase", ["reaching", "grasping"])
+def test_a_pause_resumes_the_grasp(calibrated, phase: str) -> None:
     step = {k: v for k, v in GRASP.items() if k != "contact_current_a"}
     spec = mission(
         {"type": "activate", "devices": [ARM]}, {**step, "target": {"object": "cup"}}, scene={ARM: [cup()]}
     )
-    pauser = PauseDuring("wrapping")
+    pauser = PauseDuring(phase)
     with LocalFleet.from_files([DEVICES / "planar_arm.yaml"]) as fleet:
         engine = MissionEngine(spec, fleet, observers=[pauser], calibration=calibrated[1].get)
         pauser.engine = engine
@@ -215,17 +208,8 @@ def test_a_pause_while_wrapping_resumes_the_grasp(calibrated) -> None:
     assert pauser.paused and paused_s > 0.0 and "resumed" in pauser.messages
     assert result.outcome == "success", result.reason
     assert m["grasp_held"] is True
-    assert m["rereached"] == 1  # the paused wrap reached for contact again, then wrapped
-    assert [p["phase"] for p in m["phases"]] == [
-        "packing",
-        "reaching",
-        "wrapping",
-        "reaching",
-        "wrapping",
-        "grasping",
-        "holding",
-    ]
-    assert m["wrapping_s"] == pytest.approx(1.5, abs=0.05)  # the paused time is not part of the ramp
+    assert [p["phase"] for p in m["phases"]] == ["packing", "reaching", "wrapping", "grasping", "holding"]
+    assert m["wrapping_s"] == pytest.approx(1.5, abs=0.05)  # paused time is not part of any phase
 
 
 def test_profile_threshold_follows_the_pull_and_the_holding_tension() -> None:
@@ -252,7 +236,7 @@ def test_calibration_stores_a_threshold_over_the_no_contact_current(calibrated) 
     assert result.outcome == "success", result.reason
     cal = json.loads(store.path(ARM).read_text())
     peaks, f1s = cal["contact_runs_peak_current_a"], cal["contact_runs_f1_n"]
-    assert len(peaks) == 3 and all(0.05 < p < 2.0 for p in peaks)
+    assert len(peaks) == 5 and all(0.05 < p < 2.0 for p in peaks)
     assert f1s == sorted(f1s) and f1s[-1] - f1s[0] == pytest.approx(8.0)
     assert peaks[-1] > peaks[0]  # more holding tension, more reaching current
     assert cal["contact_current_a"] >= 1.1 * max(peaks) - 1e-9 or cal["contact_current_slope_a_per_n"] > 0

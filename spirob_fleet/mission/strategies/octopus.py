@@ -3,7 +3,7 @@
 Phases and cable modes (hold = the holding cable, reach = the reaching cable):
   packing:  hold force pack_tension_n, reach force KEEP_TAUT_N — until the holding cable settles;
   reaching: hold force F1⁰ = −c1·p + c2·α + c0, reach speed −reach_speed (pulled in) — until the
-            reaching motor's |current| passes the contact threshold (CONFIRM_SAMPLES in a row);
+            reaching motor's |current| passes the contact threshold (2 of 3 samples);
   wrapping: reach force (its tension at contact, unchanged), hold force ramped F1⁰ → 0 over
             wrap_time_s, then relaxed — the arm climbs the object's surface;
   grasping: reach speed −reach_speed until its tension reaches grasp_tension_n (pulls the object
@@ -35,7 +35,7 @@ DEFAULT_REACH_SPEED_M_S = 0.02
 """Constant pull of the reaching cable (the paper's speed mode)."""
 DEFAULT_GRASP_TENSION_N = 30.0
 """Reaching-cable tension of a firm grasp."""
-DEFAULT_MAX_REACH_LENGTH_M = 0.13
+DEFAULT_MAX_REACH_LENGTH_M = 0.16
 """Reaching cable pulled (from the reach's start) with no contact before the step gives up; past it
 the unloaded arm curls back on itself and the no-contact current climbs steeply."""
 SETTLED_SPEED_M_S = 0.003
@@ -43,7 +43,9 @@ SETTLED_SPEED_M_S = 0.003
 BLANKING_S = 0.15
 """Contact is not looked for in the reach's first moments (the speed loop's start transient)."""
 CONFIRM_SAMPLES = 2
-"""Consecutive samples above the threshold that make a contact (one is sensor noise)."""
+CONFIRM_WINDOW = 3
+"""A contact is CONFIRM_SAMPLES samples above the threshold among the last CONFIRM_WINDOW (one alone
+is sensor noise; a first touch often bounces, so they need not be consecutive)."""
 MAX_GRASP_PULL_M = 0.15
 """Reaching cable pulled while grasping without reaching the grasp tension: nothing is held."""
 HOLD_CHECK_S = 1.0
@@ -113,7 +115,7 @@ class OctopusGraspBehaviour(Behaviour):
             peak_tension_n={},
             phases=[],
         )
-        self._above = 0
+        self._recent: list[bool] = []
         self._peak_current = 0.0
         self._enter(ctx, Phase.PACKING)
 
@@ -164,7 +166,7 @@ class OctopusGraspBehaviour(Behaviour):
         """
         if self.phase is Phase.WRAPPING:
             self.measured["rereached"] = self.measured.get("rereached", 0) + 1
-            self._above = 0
+            self._recent = []
             self._enter(ctx, Phase.REACHING, keep_origin=True)
             self.phase_start_length_m = self._reach_origin_m
             return
@@ -201,8 +203,8 @@ class OctopusGraspBehaviour(Behaviour):
         limit_a = self.threshold.at(self.f1_n, pulled_m)
         if in_phase_s >= BLANKING_S:
             self._peak_current = max(self._peak_current, current)
-            self._above = self._above + 1 if current > limit_a else 0
-        if self._above >= CONFIRM_SAMPLES:
+            self._recent = [*self._recent[-(CONFIRM_WINDOW - 1) :], current > limit_a]
+        if sum(self._recent) >= CONFIRM_SAMPLES:
             self.measured.update(
                 contact_current_a=current,
                 contact_threshold_at_contact_a=limit_a,
