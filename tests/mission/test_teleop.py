@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import struct
+import subprocess
+import sys
 import time
 from collections.abc import Iterator
 
@@ -133,7 +135,7 @@ def test_map_from_device_info_uses_each_cables_max_speed() -> None:
 
 
 @pytest.fixture(scope="module")
-def live_arm() -> Iterator[FleetClient]:
+def live_arm_at() -> Iterator[tuple[FleetClient, str]]:
     """A router, a drone_arm agent on the ideal backend (own process) and a client, all on loopback."""
     endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     router = open_session(FleetNetwork(mode=ZenohMode.ROUTER, listen=(endpoint,), connect=()))
@@ -143,13 +145,18 @@ def live_arm() -> Iterator[FleetClient]:
         proc = start_agent(endpoint, DEVICES / "drone_arm.yaml", "--backend", "ideal")
         client = FleetClient.connect(FleetNetwork(connect=(endpoint,)))
         client.wait_for_devices(["drone_arm"], timeout_s=30)
-        yield client
+        yield client, endpoint
     finally:
         if client is not None:
             client.close()
         if proc is not None:
             stop_process(proc)
         router.close()
+
+
+@pytest.fixture
+def live_arm(live_arm_at: tuple[FleetClient, str]) -> FleetClient:
+    return live_arm_at[0]
 
 
 def _speeds(client: FleetClient) -> list[float]:
@@ -177,3 +184,32 @@ def test_loop_drives_a_live_device_over_the_fleet_and_holds_on_quit(live_arm: Fl
     finally:
         loop.stop()
     live_arm.wait_until(lambda: _speeds(live_arm) == pytest.approx([0.0, 0.0, 0.0], abs=1e-3), 5.0, "hold")
+
+
+CLI = ("import argparse, sys\n"
+       "from spirob_fleet.commands import teleop\n"
+       "p = argparse.ArgumentParser(); teleop.register(p.add_subparsers())\n"
+       "a = p.parse_args(sys.argv[1:]); sys.exit(a.func(a))\n")
+
+
+def test_teleop_command_reads_keys_drives_the_arm_and_holds_when_it_quits(live_arm_at) -> None:
+    client, endpoint = live_arm_at
+    cmd = [sys.executable, "-c", CLI, "teleop", "drone_arm", "--no-joystick", "--connect", endpoint]
+    proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        proc.stdin.write(b"ssc")  # c2 pulled at half speed, c3 paid out at a quarter
+        proc.stdin.flush()
+        client.wait_until(lambda: _speeds(client)[1] == pytest.approx(-0.1, abs=1e-3)
+                          and _speeds(client)[2] == pytest.approx(0.05, abs=1e-3), 15.0, "teleop speeds")
+        proc.stdin.write(b"q")
+        proc.stdin.flush()
+        assert proc.wait(timeout=15) == 0
+        out = proc.stdout.read().decode()
+        assert "s/x c2 pull/pay out" in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        proc.stdin.close()
+        proc.stdout.close()
+    client.wait_until(lambda: _speeds(client) == pytest.approx([0.0, 0.0, 0.0], abs=1e-3), 5.0, "hold")
