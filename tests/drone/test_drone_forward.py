@@ -6,7 +6,6 @@ import os
 import secrets
 
 os.environ.setdefault("MAVLINK20", "1")
-from conftest import free_udp_port
 from pymavlink import mavutil
 
 from spirob_fleet.drone import DroneLink, LinkOptions
@@ -15,12 +14,14 @@ from spirob_fleet.drone.config import key_from_text
 LOITER, DO_SET_MODE = 5, 176
 
 
-def test_forwarded_ground_station_sees_everything_and_commands_through_a_signed_link(vehicle_sim, tmp_path):
+def test_forwarded_ground_station_sees_everything_and_commands_through_a_signed_link(
+    vehicle_sim, tmp_path, udp_port
+):
     key_path = tmp_path / "drone.key"
     key_path.write_text(secrets.token_hex(32))
     key = key_from_text(key_path.read_text())
     sim = vehicle_sim("--prearm-delay", "0.2", "--signing-key-file", str(key_path))
-    port = free_udp_port()
+    port = udp_port
     gcs = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=250)  # no key: it only watches
     try:
         opts = LinkOptions(connect_timeout_s=20, forward=f"udpout:127.0.0.1:{port}")

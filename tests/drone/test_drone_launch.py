@@ -6,14 +6,13 @@ import secrets
 import subprocess
 
 import pytest
-from conftest import free_udp_port
 
 from spirob_fleet.drone import DroneLink, LinkSetupError
 from spirob_fleet.drone.launch import load_drone, sim_argv
 
 
-def test_device_file_starts_a_signed_sim_and_the_link_reaches_it(tmp_path, monkeypatch):
-    port = free_udp_port()
+def test_device_file_starts_a_signed_sim_and_the_link_reaches_it(tmp_path, monkeypatch, udp_port):
+    port = udp_port
     monkeypatch.setenv("SPIROB_TEST_DRONE_KEY", secrets.token_hex(32))  # the file only names the variable
     device = tmp_path / "drone.yaml"
     device.write_text(
