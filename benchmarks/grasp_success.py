@@ -283,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def fit(args, objects, positions, base, cal, t0) -> int:
     """F1⁰ sweep: for each object and position, which F1⁰ (c1 = c2 = 0, c0 = F1⁰) grasps; fit c0..c2."""
-    from spirob_fleet.mission.strategies.octopus_rule import fit_coefficients
+    from spirob_fleet.mission.strategies.octopus_rule import fit_coefficients, fit_coefficients_to_sweep
 
     jobs = [
         {**base, "name": n, "object": o, "p_m": p, "alpha_rad": a, "step": {"c0": f1, "c1": 0.0, "c2": 0.0}}
@@ -309,7 +309,13 @@ def fit(args, objects, positions, base, cal, t0) -> int:
             if good:
                 samples.append((p, a, (min(good) + max(good)) / 2))
     coeffs = fit_coefficients(samples) if len(samples) >= 3 else None
-    print(f"fit: c0, c1, c2 = {coeffs}" if coeffs else "fit: too few graspable positions")
+    print(f"fit (least squares through the middles): c0, c1, c2 = {coeffs}" if coeffs else "fit: too few")
+    sweep_rows = [(r["p_m"], math.radians(r["alpha_deg"]), args.f1, r["successful_f1_n"]) for r in rows]
+    cover, n = fit_coefficients_to_sweep(sweep_rows)
+    print(
+        f"fit (coverage: most positions inside their successful range): c0, c1, c2 = {cover}, "
+        f"{n} of {sum(bool(r['successful_f1_n']) for r in rows)} graspable positions"
+    )
     if coeffs and args.save_calibration:
         from spirob_fleet.mission.calibration import CalibrationStore
 

@@ -13,7 +13,12 @@ import pytest
 from spirob_fleet.mission.calibration import CalibrationError, CalibrationStore
 from spirob_fleet.mission.engine import MissionEngine
 from spirob_fleet.mission.local import LocalFleet
-from spirob_fleet.mission.strategies.octopus_rule import Coefficients, Threshold, fit_coefficients
+from spirob_fleet.mission.strategies.octopus_rule import (
+    Coefficients,
+    Threshold,
+    fit_coefficients,
+    fit_coefficients_to_sweep,
+)
 from tests.mission.conftest import DEVICES, mission
 
 ARM = "planar_arm"
@@ -221,6 +226,15 @@ def test_profile_threshold_follows_the_pull_and_the_holding_tension() -> None:
     assert t.at(14.0, 0.0) == pytest.approx(1.1 * 0.25 + 0.02)  # extrapolated above the calibrated F1⁰
     assert t.at(10.0) == 0.5  # without a pull: the single threshold
     assert Threshold(0.3, 0.01, 10.0, "x").at(12.0, 0.07) == pytest.approx(0.32)
+
+
+def test_the_coverage_fit_puts_f1_inside_each_successful_range() -> None:
+    tried = [4.0, 8.0, 12.0, 16.0]
+    rows = [(0.3, 0.1, tried, [4.0, 8.0]), (0.3, 0.5, tried, [12.0, 16.0]), (0.3, 0.3, tried, [8.0, 12.0])]
+    (c0, c1, c2), covered = fit_coefficients_to_sweep(rows)
+    assert covered == 3 and c2 > 0  # a larger α needs a larger F1⁰ here, as in the paper
+    for p, alpha, _, good in rows:
+        assert min(good) <= Coefficients(c0, c1, c2, "fit").f1_n(p, alpha) <= max(good)
 
 
 def test_a_missing_threshold_is_a_clear_error(tmp_path: Path) -> None:

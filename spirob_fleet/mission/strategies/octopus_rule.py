@@ -29,12 +29,15 @@ PAPER_COEFFS = (14.0, 13.0, 5.0)
 """The paper's (c0, c1, c2) for its own robot (determined experimentally)."""
 
 SIM_FIG3_COEFFS = (7.4, 2.3, 11.1)
-"""(c0, c1, c2) fitted for the simulated fig3_planar arm (devices/planar_arm.yaml): `python
-benchmarks/grasp_success.py --fit --objects cylinder:0.05 --f1 4 7 10 13 16 --positions …` over
-p = 0.24–0.40 m × α = 10–30° (25 positions, 20 graspable), least squares through the middle of each
-position's successful F1⁰ range. Used when neither the step nor the device's calibration gives
-coefficients. Signs as the paper's (c1, c2 > 0), but the grasp is far less sensitive to F1⁰ here:
-most positions grasp at every F1⁰ from 4 to 16 N; only large α needs a large F1⁰."""
+"""(c0, c1, c2) for the simulated fig3_planar arm (devices/planar_arm.yaml), used when neither the
+step nor the device's calibration gives coefficients. From `python benchmarks/grasp_success.py --fit
+--objects cylinder:0.05 --f1 4 7 10 13 16 --positions …` over p = 0.24–0.40 m × α = 10–30° (25
+positions) on the sim before its spool-joint drive (0828d16): least squares through the middle of
+each position's successful F1⁰ range. On the spool-joint sim they grasp 36/36 in the benchmark; the
+same fit redone there gives (10.3, 7.3, 5.8), which grasps 33/36, and the coverage fit
+(`fit_coefficients_to_sweep`) finds that a constant 16 N suits 14 of the 15 graspable positions:
+in this model the reach barely depends on F1⁰ (the paper's rule rests on cable friction along the
+body, which the sim lumps into one tendon friction). Same signs as the paper's (14, 13, 5)."""
 
 F1_MIN_N = 2.0
 """The holding tension never goes below this while reaching (a slack holding cable lets the arm
@@ -244,3 +247,38 @@ def fit_coefficients(samples: Sequence[tuple[float, float, float]]) -> tuple[flo
     b = np.array([f for _, _, f in samples])
     (c0, c1, c2), *_ = np.linalg.lstsq(a, b, rcond=None)
     return float(c0), float(c1), float(c2)
+
+
+def fit_coefficients_to_sweep(
+    rows: Sequence[tuple[float, float, Sequence[float], Sequence[float]]],
+) -> tuple[tuple[float, float, float], int]:
+    """(c0, c1, c2) that put F1⁰ inside the successful F1⁰ range of the most positions, and how many.
+
+    `rows` are (p_m, alpha_rad, tried F1⁰ values, the ones that grasped). A rule's F1⁰ at a position
+    counts when it lies between two neighbouring tried values that both grasped (or on one that did).
+    Ties go to the rule whose F1⁰ keeps furthest from the nearest failure (capped at 3 N). A grid
+    search (c0 0–30 N, c1 −20–40 N/m, c2 −10–25 N/rad), since midpoints of ranges like {4, 7, 16}
+    are failures and least squares through them picks bad rules.
+    """
+    if not rows:
+        raise ConfigError("fitting c0..c2 needs sweep rows", hint="run the F1⁰ sweep first")
+    c0s, c1s, c2s = np.arange(0.0, 30.01, 0.5), np.arange(-20.0, 40.01, 1.0), np.arange(-10.0, 25.01, 0.5)
+    g0, g1, g2 = np.meshgrid(c0s, c1s, c2s, indexing="ij")
+    score = np.zeros(g0.shape)
+    margin = np.zeros(g0.shape)
+    for p, alpha, tried, good in rows:
+        f1 = np.maximum(F1_MIN_N, -g1 * p + g2 * alpha + g0)
+        grid = np.array(sorted(tried), float)
+        ok = np.array([v in set(good) for v in grid])
+        f1c = np.clip(f1, grid[0], grid[-1])
+        k = np.clip(np.searchsorted(grid, f1c) - 1, 0, len(grid) - 2)
+        inside = ok[k] & ok[k + 1]
+        on_point = np.isin(np.round(f1c, 6), np.round(grid[ok], 6))
+        counts = (inside | on_point) & (np.abs(f1 - f1c) < 1e-9)  # no extrapolation past the tried F1⁰
+        score += counts
+        bad = grid[~ok]
+        dist = np.full(f1.shape, 3.0) if len(bad) == 0 else np.min(np.abs(f1[..., None] - bad), axis=-1)
+        margin += np.where(counts, np.minimum(dist, 3.0), 0.0)
+    best = np.lexsort((margin.ravel(), score.ravel()))[-1]
+    i = np.unravel_index(best, g0.shape)
+    return (float(g0[i]), float(g1[i]), float(g2[i])), int(score[i])
