@@ -29,6 +29,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     run.add_argument("--backend", help="with --local: backend for every cable group (default: the files')")
     run.add_argument("--runs-dir", type=Path, default=Path("runs"), help="where the run folder goes")
     run.add_argument("--preflight-timeout-s", type=float, default=10.0)
+    run.add_argument(
+        "--calibration-dir",
+        type=Path,
+        default=None,
+        help="device calibrations (default $SPIROB_CALIBRATION_DIR or ./calibration)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress lines")
     _add_network(run)
     run.set_defaults(func=_run)
@@ -96,6 +102,7 @@ def _run(args: argparse.Namespace) -> int:
         return _run_local(args, spec, observers)
     from spirob_fleet.commands.fleet import network_from_args
     from spirob_fleet.fleet.client import FleetClient
+    from spirob_fleet.mission.calibration import CalibrationStore
     from spirob_fleet.mission.engine import MissionEngine
     from spirob_fleet.mission.live import run_mission_live
     from spirob_fleet.mission.port import LiveFleet
@@ -118,6 +125,7 @@ def _run(args: argparse.Namespace) -> int:
             observers=observers,
             preflight_timeout_s=args.preflight_timeout_s,
             source=str(args.file),
+            calibration=CalibrationStore(args.calibration_dir),
         )
     return _report(result)
 
@@ -129,6 +137,7 @@ def _drone_names(devices_dir: Path, spec) -> list[str]:
 
 
 def _run_local(args: argparse.Namespace, spec, observers) -> int:
+    from spirob_fleet.mission.calibration import CalibrationStore
     from spirob_fleet.mission.engine import MissionEngine
     from spirob_fleet.mission.local import LocalFleet
 
@@ -143,7 +152,14 @@ def _run_local(args: argparse.Namespace, spec, observers) -> int:
         run_dir = None
         if not args.dry_run:
             run_dir = args.runs_dir / f"local-{time.strftime('%Y%m%dT%H%M%S')}-{spec.name}"
-        engine = MissionEngine(spec, fleet, run_dir=run_dir, observers=observers, source=str(args.file))
+        engine = MissionEngine(
+            spec,
+            fleet,
+            run_dir=run_dir,
+            observers=observers,
+            source=str(args.file),
+            calibration=CalibrationStore(args.calibration_dir),
+        )
         if args.dry_run:
             engine.preflight()
             print(f"{args.file}: dry run ok (local fleet: {', '.join(fleet.devices())})")

@@ -75,6 +75,7 @@ def run_mission_live(
     observers: list[Any] | None = None,
     preflight_timeout_s: float = 10.0,
     source: str | None = None,
+    calibration: Any = None,
 ) -> MissionResult:
     """Run `spec` on the fleet `client` sees; returns the result (its file is in the run folder)."""
     from spirob_fleet.drone.launch import load_drone
