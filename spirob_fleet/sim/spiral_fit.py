@@ -3,15 +3,15 @@
 The fit does not assume where the centre is nor which angle each point has: for a candidate centre
 the points' polar angles are unwrapped along the body and ln ρ is regressed on θ (a line of slope
 b); the centre is the one that makes that line fit best (least squares over the log-radius
-residuals, from several starting guesses).
+residuals: a grid over the points' box, then a pattern search; numpy only).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,17 +47,40 @@ def fit_log_spiral(points_xy: np.ndarray) -> SpiralFit:
     if len(pts) < 4:
         raise ValueError("a spiral fit needs at least 4 points")
     span = float(np.ptp(pts, axis=0).max())
-    starts = [pts.mean(axis=0), pts[:3].mean(axis=0)]
-    starts += [pts[0] + span * 0.1 * np.array([np.cos(a), np.sin(a)]) for a in np.linspace(0, 2 * np.pi, 8,
-                                                                                         endpoint=False)]
-    best = None
-    for start in starts:
-        res = least_squares(lambda c: _line(pts, c)[2], start, x_scale=span)
-        if best is None or res.cost < best.cost:
-            best = res
-    assert best is not None
-    b, ln_a, resid, theta = _line(pts, best.x)
-    return SpiralFit(float(np.exp(ln_a)), b, (float(best.x[0]), float(best.x[1])),
+
+    lo, hi = pts.min(axis=0) - 0.2 * span, pts.max(axis=0) + 0.2 * span
+
+    def cost(c: np.ndarray) -> float:
+        # a spiral winds round its centre: far-away centres (where every point has nearly the same angle
+        # and any line fits) and centres outside the points' box are not candidates
+        if (c < lo).any() or (c > hi).any():
+            return math.inf
+        _, _, resid, theta = _line(pts, c)
+        return float(np.sum(resid**2)) if theta[-1] > math.pi else math.inf
+
+    # a coarse grid over the points' box, then a shrinking pattern search from the best cells
+    grid = [np.array([x, y]) for x in np.linspace(lo[0], hi[0], 25) for y in np.linspace(lo[1], hi[1], 25)]
+    seeds = sorted(grid, key=cost)[:4]
+    if not math.isfinite(cost(seeds[0])):
+        raise ValueError("the points do not wind round any centre by more than half a turn")
+    best_c, best_cost = seeds[0], cost(seeds[0])
+    for c in seeds:
+        step = span / 12
+        c_cost = cost(c)
+        while step > span * 1e-7:
+            moved = False
+            for d in ((step, 0.0), (-step, 0.0), (0.0, step), (0.0, -step)):
+                trial = c + d
+                t_cost = cost(trial)
+                if t_cost < c_cost:
+                    c, c_cost, moved = trial, t_cost, True
+                    break
+            if not moved:
+                step /= 2
+        if c_cost < best_cost:
+            best_c, best_cost = c, c_cost
+    b, ln_a, resid, theta = _line(pts, best_c)
+    return SpiralFit(float(np.exp(ln_a)), b, (float(best_c[0]), float(best_c[1])),
                      float(np.sqrt(np.mean(resid**2))), float(theta[-1] / (2 * np.pi)))
 
 
