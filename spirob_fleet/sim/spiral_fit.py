@@ -55,8 +55,10 @@ def fit_log_spiral(points_xy: np.ndarray) -> SpiralFit:
         # and any line fits) and centres outside the points' box are not candidates
         if (c < lo).any() or (c > hi).any():
             return math.inf
-        _, _, resid, theta = _line(pts, c)
-        return float(np.sum(resid**2)) if theta[-1] > math.pi else math.inf
+        rho, theta = _polar(pts, c)
+        if theta[-1] <= math.pi or rho.min() <= 0.0:
+            return math.inf
+        return float(np.sum(_line(pts, c)[2] ** 2))
 
     # a coarse grid over the points' box, then a shrinking pattern search from the best cells
     grid = [np.array([x, y]) for x in np.linspace(lo[0], hi[0], 25) for y in np.linspace(lo[1], hi[1], 25)]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from spirob_fleet.cable import CableCommand, CableMode
 from spirob_fleet.sim.spiral_fit import circumradii_m, fit_log_spiral
@@ -59,3 +60,15 @@ def test_pulling_one_cable_packs_a_log_spiral_and_relaxing_uncurls_it(planar):
     print(f"relaxed: largest joint bend {bend.max():.2f}°, tip {tip_offset * 1000:.1f} mm from straight")
     assert bend.max() < 3.0
     assert tip_offset < 0.02 * design.straight_length_m
+
+
+def test_fit_recovers_a_known_spiral_and_refuses_a_straight_line():
+    theta = np.linspace(0.0, 4 * np.pi, 30)
+    rho = 0.01 * np.exp(0.2 * theta)
+    centre = np.array([0.3, -0.1])
+    points = centre + np.column_stack([rho * np.cos(theta + 1.0), rho * np.sin(theta + 1.0)])
+    fit = fit_log_spiral(points[::-1][::-1])
+    assert fit.b == pytest.approx(0.2, rel=1e-4)
+    assert fit.centre_m == pytest.approx(tuple(centre), abs=1e-5)
+    with pytest.raises(ValueError, match="wind"):
+        fit_log_spiral(np.column_stack([np.linspace(0, 1, 20), np.zeros(20)]))
