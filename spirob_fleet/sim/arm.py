@@ -61,7 +61,6 @@ class ArmOptions:
     friction: float = 0.8
     cable_friction_n: float = 0.05
     scale: float = 1.0
-    with_motors: bool = True
     max_joint_rad_s: float = 500.0
     substeps: int = 1
     floor_contact: bool = True

@@ -12,9 +12,9 @@ no-load speed: i_max·(1 ∓ ω/ω0), i.e. the stall current is taken equal to t
 Friction is Coulomb (`friction_nm`, smoothed over 0.5 rad/s).
 
 The per-tick code is a plain-float loop over the motors: a device has 2 or 3 of them, and numpy's
-per-call cost on arrays that small is several times the arithmetic (measured: ~120 µs per tick
-vectorised against ~10 µs as floats, see benchmarks/sim_speed.py). The state is exposed as numpy
-arrays for the sensors and the tests.
+per-call cost on arrays that small is many times the arithmetic (measured for the 2-motor arm:
+~120 µs per tick vectorised, ~3 µs as floats; see benchmarks/sim_speed.py for the whole overhead).
+The state is exposed as numpy arrays for the tests.
 """
 
 from __future__ import annotations

@@ -71,12 +71,11 @@ def _new_spec(options: SimOptions, scale: float) -> mujoco.MjSpec:
     return spec
 
 
-def _arm_options(options: SimOptions, scale: float, with_motors: bool, substeps: int,
-                 floor_contact: bool = True) -> ArmOptions:
+def _arm_options(options: SimOptions, scale: float, substeps: int, floor_contact: bool = True) -> ArmOptions:
     joint_cap = options.max_joint_rad_s or JOINT_RAD_S_PER_TICK_RATE * substeps / MOTOR_TICK_S
     return ArmOptions(modulus_pa=options.elastic_modulus_pa, stiffness_scale=options.stiffness_scale,
                       damping_ratio=options.damping_ratio, friction=options.friction,
-                      cable_friction_n=options.cable_friction_n, scale=scale, with_motors=with_motors,
+                      cable_friction_n=options.cable_friction_n, scale=scale,
                       max_joint_rad_s=joint_cap, substeps=substeps, floor_contact=floor_contact)
 
 
@@ -118,7 +117,7 @@ def table(design: Any, options: SimOptions, scale: float = 1.0, with_motors: boo
     base_half_depth = design.units[-1].depth_m / 2 * scale
     root_pos = (0.0, 0.0, base_half_depth + 0.001 * scale)
     arm = add_arm(spec, design, "", spec.worldbody, root_pos, _about_z(math.pi),
-                  _arm_options(options, scale, with_motors, substeps, floor_contact=False))
+                  _arm_options(options, scale, substeps, floor_contact=False))
     spools = _own_spools(spec, arm, scale) if with_motors else []
     return SceneParts(spec, [arm], None, substeps, scale, list(options.objects), spools)
 
@@ -132,7 +131,7 @@ def hanging(design: Any, options: SimOptions) -> SceneParts:
     mount.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.06, 0.06, 0.01], pos=[0, 0, 0.012],
                    contype=0, conaffinity=0, rgba=[0.2, 0.2, 0.2, 1])
     arm = add_arm(spec, design, "", mount, (0.0, 0.0, 0.0), POINT_DOWN,
-                  _arm_options(options, 1.0, True, substeps))
+                  _arm_options(options, 1.0, substeps))
     return SceneParts(spec, [arm], MOUNT_NAME, substeps, 1.0, list(options.objects), _own_spools(spec, arm))
 
 
@@ -149,7 +148,7 @@ def gripper(design: Any, options: SimOptions) -> SceneParts:
     mount.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r + design.base_width_m, 0.008, 0],
                    pos=[0, 0, 0.01], contype=0, conaffinity=0, rgba=[0.2, 0.2, 0.2, 1])
     arms: list[ArmHandle] = []
-    opts = _arm_options(options, 1.0, True, substeps)
+    opts = _arm_options(options, 1.0, substeps)
     for k in range(options.arms):
         phi = 2 * math.pi * k / options.arms
         # POINT_DOWN puts local +z (cable 0) towards world −x; turning by φ+π makes it face outwards
