@@ -22,7 +22,7 @@ import numpy as np
 from spirob_fleet.cable import CableGroupBase, CableMode, CableReading
 from spirob_fleet.design import preset
 from spirob_fleet.device_config import DeviceConfig
-from spirob_fleet.errors import CommandError, ConfigError, SetpointOutOfRange
+from spirob_fleet.errors import CommandError, ConfigError, DeviceFault, SetpointOutOfRange
 from spirob_fleet.motors import MOTORS
 from spirob_fleet.sim import scenes
 from spirob_fleet.sim.drive import CableDrive
@@ -129,8 +129,15 @@ class SimCableGroup(CableGroupBase):
             self._fail(unstable)
 
     def _check_fault_cleared(self) -> None:
-        if self.world.instability() is not None:
-            self.world.clear_instability()
+        unstable = self.world.instability()
+        if unstable is not None:
+            raise DeviceFault(f"{self.info.device}: {unstable}", device=self.info.device,
+                              hint="acknowledge it with clear_instability() (MuJoCo has reset the state); "
+                                   "if it recurs, raise the sim option 'substeps'")
+
+    def clear_instability(self) -> None:
+        """Acknowledge a physics blow-up (MuJoCo reset the state), so that the fault can be reset."""
+        self.world.clear_instability()
 
     def _stamp_s(self) -> float:
         return (self._epoch_s or 0.0) + self.world.time_s
@@ -205,17 +212,19 @@ class SimCableGroup(CableGroupBase):
                 rng[t, 1] = self._zero[k] + self._sliders[k] * scale
 
     def _read_sliders(self) -> list[CableReading]:
-        m, d, scale = self.world.model, self.world.data, self.world.scale
+        """What the pen reports: its sliders' positions; a slider pulled past the fully curled arm is
+        stopped there by the taut cable, so the reading is the larger of slider and cable length."""
+        d, scale = self.world.data, self.world.scale
         tension = np.zeros(len(self._tendons))
         for i in range(d.nefc):
             if int(d.efc_type[i]) == int(mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON):
                 for k, tids in enumerate(self._tendons):
                     if int(d.efc_id[i]) in tids:
                         tension[k] += abs(float(d.efc_force[i]))
-        del m
         out = []
         for k, tids in enumerate(self._tendons):
             t = tids[0]
-            out.append(CableReading((float(d.ten_length[t]) - self._zero[k]) / scale,
-                                    float(d.ten_velocity[t]) / scale, float(tension[k]) / scale**2, 0.0))
+            cable_m = (float(d.ten_length[t]) - self._zero[k]) / scale
+            out.append(CableReading(max(float(self._sliders[k]), cable_m), float(d.ten_velocity[t]) / scale,
+                                    float(tension[k]) / scale**2, 0.0))
         return out

@@ -1,8 +1,9 @@
 """Objects of the simulated scenes: frozen specs (from device files or agents) and their MuJoCo bodies.
 
 Kinds: cylinder (the paper grasps 5.6 to 115 mm diameters), sphere (balls), box, egg (an
-egg-like ellipsoid), tree (a trunk with 2/4/8/16 branches, the array gripper's load tests) and pot
-(a thin-walled flower pot, larger than the gripper). An object is free (a free joint, it can be
+egg-like ellipsoid), tree (a trunk with 2/4/8/16 branches, the array gripper's load tests), pot
+(a thin-walled flower pot, larger than the gripper) and barrel (a plastic barrel with a handle bar on
+top, the drone's target in Figure 5F). An object is free (a free joint, it can be
 lifted or pushed away) or fixed to the world.
 """
 
@@ -21,7 +22,7 @@ Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 PositiveLength = Annotated[float, Field(gt=0, le=10.0)]
 
-OBJECT_KINDS = ("cylinder", "sphere", "box", "egg", "tree", "pot")
+OBJECT_KINDS = ("cylinder", "sphere", "box", "egg", "tree", "pot", "barrel")
 
 
 class _Object(BaseModel):
@@ -88,7 +89,21 @@ class PotSpec(_Object):
     wall_m: PositiveLength = 0.004
 
 
-ObjectSpec = Annotated[CylinderSpec | SphereSpec | BoxSpec | EggSpec | TreeSpec | PotSpec,
+class BarrelSpec(_Object):
+    """A plastic barrel standing on its base: a cylinder and, on top, a handle bar along its local y
+    held `handle_clearance_m` above the lid by two posts (the gap the arm wraps through). Its default
+    mass is that of a `wall_m` plastic shell at 500 kg/m³ (~0.5 kg for the defaults)."""
+
+    kind: Literal["barrel"] = "barrel"
+    diameter_m: PositiveLength = 0.25
+    height_m: PositiveLength = 0.3
+    wall_m: PositiveLength = 0.003
+    handle_length_m: PositiveLength = 0.14
+    handle_diameter_m: PositiveLength = 0.02
+    handle_clearance_m: PositiveLength = 0.05
+
+
+ObjectSpec = Annotated[CylinderSpec | SphereSpec | BoxSpec | EggSpec | TreeSpec | PotSpec | BarrelSpec,
                        Field(discriminator="kind")]
 _ADAPTER: TypeAdapter[Any] = TypeAdapter(ObjectSpec)
 
@@ -139,6 +154,8 @@ def volume_m3(obj: Any) -> float:
         trunk = math.pi * obj.trunk_diameter_m**2 / 4 * obj.trunk_height_m
         trunk += math.pi * obj.base_diameter_m**2 / 4 * obj.base_height_m
         return trunk + obj.branches * math.pi * obj.branch_diameter_m**2 / 4 * obj.branch_length_m
+    if obj.kind == "barrel":
+        return sum(v for *_, v in _barrel_geoms(obj))
     base = math.pi * obj.diameter_m**2 / 4 * obj.wall_m
     return base + math.pi * obj.diameter_m * obj.height_m * obj.wall_m
 
@@ -197,5 +214,21 @@ def _geoms(obj: Any):
             quat = [math.cos(az / 2), 0, 0, math.sin(az / 2)]
             pos = [(r - w / 2) * math.cos(az), (r - w / 2) * math.sin(az), h / 2]
             yield g.mjGEOM_BOX, [w / 2, half, h / 2], {"pos": pos, "quat": quat}, 2 * half * w * h
+    elif obj.kind == "barrel":
+        yield from _barrel_geoms(obj)
     else:  # parse_object rejects unknown kinds; this is a programming error
         raise SceneError(f"unknown object kind {obj.kind!r}")
+
+
+def _barrel_geoms(obj: Any):
+    """(type, size, pose, volume) of a barrel's geoms: its body (a shell's volume), two posts, the bar."""
+    g = mujoco.mjtGeom
+    r, h, w = obj.diameter_m / 2, obj.height_m, obj.wall_m
+    shell = (2 * math.pi * r * h + 2 * math.pi * r**2) * w
+    yield g.mjGEOM_CYLINDER, [r, h / 2, 0], {"pos": [0, 0, h / 2]}, shell
+    rh, half = obj.handle_diameter_m / 2, obj.handle_length_m / 2
+    top = h + obj.handle_clearance_m + rh
+    post = math.pi * rh**2 * (top - h)
+    for y in (-half, half):
+        yield g.mjGEOM_CAPSULE, [rh, 0, 0], {"fromto": [0, y, h, 0, y, top]}, post
+    yield g.mjGEOM_CAPSULE, [rh, 0, 0], {"fromto": [0, -half, top, 0, half, top]}, math.pi * rh**2 * 2 * half

@@ -7,6 +7,7 @@ import pytest
 from spirob_fleet.backends.sim import create
 from spirob_fleet.cable import Lifecycle
 from spirob_fleet.design import preset
+from spirob_fleet.errors import DeviceFault
 from spirob_fleet.sim import SimOptions, World, scenes
 
 from .conftest import gripper_config
@@ -66,9 +67,13 @@ def test_instability_puts_the_device_in_fault():
     try:
         group.poll(0.0)
         group.activate()
+        group.poll(0.05)
         group.world.data.qvel[:] = 1e12  # a blow-up MuJoCo catches and resets
-        group.poll(0.01)
+        group.poll(0.06)
         assert group.lifecycle is Lifecycle.FAULT and "unstable" in group.fault
+        with pytest.raises(DeviceFault, match="clear_instability"):
+            group.reset_fault()
+        group.clear_instability()
         group.reset_fault()
         assert group.lifecycle is Lifecycle.INACTIVE
     finally:
