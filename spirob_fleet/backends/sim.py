@@ -224,7 +224,7 @@ class SimCableGroup(CableGroupBase):
         out = []
         for k, tids in enumerate(self._tendons):
             t = tids[0]
-            cable_m = (float(d.ten_length[t]) - self._zero[k]) / scale
+            cable_m = float(d.ten_length[t] - self._zero[k]) / scale
             out.append(CableReading(max(float(self._sliders[k]), cable_m), float(d.ten_velocity[t]) / scale,
                                     float(tension[k]) / scale**2, 0.0))
         return out
