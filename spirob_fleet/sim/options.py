@@ -31,7 +31,7 @@ class SimOptions(BaseModel):
     substeps: int | None = Field(None, ge=1, le=100, description="physics steps per 1 ms motor tick")
     max_joint_rad_s: float | None = Field(None, gt=0, le=1e5,
                                           description="cap on each joint's own ringing frequency "
-                                                      "(stability armature); default 0.5/dt")
+                                                      "(stability armature); default 0.1 rad per step")
     arms: int = Field(6, ge=1, le=12, description="gripper: number of arms")
     circle_radius_m: float = Field(0.05, gt=0, le=1.0, description="gripper: radius of the arms' circle")
     mount_position_m: tuple[float, float, float] | None = Field(
