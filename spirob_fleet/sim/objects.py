@@ -95,12 +95,12 @@ class BarrelSpec(_Object):
     mass is that of a `wall_m` plastic shell at 500 kg/m³ (~0.5 kg for the defaults)."""
 
     kind: Literal["barrel"] = "barrel"
-    diameter_m: PositiveLength = 0.25
-    height_m: PositiveLength = 0.3
-    wall_m: PositiveLength = 0.003
+    diameter_m: PositiveLength = 0.2
+    height_m: PositiveLength = 0.25
+    wall_m: PositiveLength = 0.004
     handle_length_m: PositiveLength = 0.14
     handle_diameter_m: PositiveLength = 0.02
-    handle_clearance_m: PositiveLength = 0.05
+    handle_clearance_m: PositiveLength = 0.15
 
 
 ObjectSpec = Annotated[CylinderSpec | SphereSpec | BoxSpec | EggSpec | TreeSpec | PotSpec | BarrelSpec,
