@@ -84,7 +84,8 @@ def measure(device: str, sim_s: float, poll_hz: float | None, chunk_ticks: int) 
     of ours through poll() (timed; a last "drive" copies each tick's controls into a log, which
     counts against us), then replays the same ticks with bare `mj_step` from the copied state and the
     logged controls (timed; the one ctrl copy a replay needs). Both halves of a chunk see the same
-    machine load and the same trajectory; the ratio is taken over the sums.
+    machine load and the same trajectory. Reported: the ratio of the sums, and the median of the
+    per-chunk ratios (robust to load spikes from other jobs on the machine).
     """
     config = load_device_file(ROOT / "devices" / f"{device}.yaml")
     poll_hz = poll_hz or config.telemetry_hz
@@ -98,6 +99,7 @@ def measure(device: str, sim_s: float, poll_hz: float | None, chunk_ticks: int) 
         world.drives.append(log)
         ticks_per_poll = ticks_per_poll_for(poll_hz)
         ours_s = bare_s = 0.0
+        ratios = []
         contacts = 0
         ticks = 0
         sub = world.substeps
@@ -111,7 +113,8 @@ def measure(device: str, sim_s: float, poll_hz: float | None, chunk_ticks: int) 
             for _ in range(chunk_ticks // ticks_per_poll):
                 t += ticks_per_poll * 0.001
                 group.poll(t)
-            ours_s += perf() - wall0
+            ours_chunk = perf() - wall0
+            ours_s += ours_chunk
             n = round(world.time_s * 1000) - ticks
             contacts += world.data.ncon * n
             rows = log.rows
@@ -120,7 +123,9 @@ def measure(device: str, sim_s: float, poll_hz: float | None, chunk_ticks: int) 
             for k in range(n):
                 ctrl[:] = rows[k]
                 step(model, bare, sub)
-            bare_s += perf() - wall0
+            bare_chunk = perf() - wall0
+            bare_s += bare_chunk
+            ratios.append(ours_chunk / bare_chunk)
             ticks += n
         return {
             "sim_s": ticks / 1000,
@@ -135,6 +140,7 @@ def measure(device: str, sim_s: float, poll_hz: float | None, chunk_ticks: int) 
             "ours_us_per_tick": ours_s / ticks * 1e6,
             "bare_us_per_tick": bare_s / ticks * 1e6,
             "overhead_ratio": ours_s / bare_s,
+            "overhead_ratio_median_chunk": float(np.median(ratios)),
         }
     finally:
         group.close()
@@ -159,7 +165,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{device:14s} ours {best['ours_rtf']:7.1f}x real time "
               f"({best['ours_us_per_tick']:6.1f} us/tick)  "
               f"bare mj_step {best['bare_rtf']:7.1f}x ({best['bare_us_per_tick']:6.1f} us/tick)  "
-              f"overhead {best['overhead_ratio']:.2f}x  contacts {best['mean_contacts']:.1f}", flush=True)
+              f"overhead {best['overhead_ratio']:.2f}x "
+              f"(median chunk {best['overhead_ratio_median_chunk']:.2f}x)  "
+              f"contacts {best['mean_contacts']:.1f}", flush=True)
     out = {
         "benchmark": "sim_speed",
         "dt_s": 0.001,
