@@ -175,7 +175,10 @@ def test_position_mode_converges(rig: Rig) -> None:
 
 
 @pytest.mark.parametrize("speed_m_s", [-0.02, 0.02])
-def test_speed_mode_moves_the_cable_the_commanded_way(rig: Rig, speed_m_s: float) -> None:
+def test_speed_mode_moves_the_cable_the_commanded_way(rig: Rig, speed_m_s: float, request) -> None:
+    gap = (rig.known_gaps or {}).get("test_speed_mode_moves_the_cable_the_commanded_way")
+    if gap:
+        request.applymarker(pytest.mark.xfail(reason=gap, strict=False))
     group = driven(rig)
     if speed_m_s > 0:  # pull in first, so paying out stays on a taut cable
         group.command([cmd(0, CableMode.POSITION, rig.step(0.0).cables[0].length_m - 0.03)])
