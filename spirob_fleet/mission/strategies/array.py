@@ -34,7 +34,9 @@ GRASP_GROUP = "inner"
 OPEN_GROUP = "outer"
 """The device cable that curls the arms outwards, opening the gripper."""
 CURL_PULL_M = 0.03
-"""How far the grasping cable is pulled in (position mode) unless its tension reaches curl_tension_n."""
+"""The grasping cable is pulled to this far in from its zero (the straight arms at start; position mode),
+unless its tension reaches curl_tension_n first. Absolute, not from the current length: a relaxed
+cable pays out slack while the other group bends the arms, and a pull from there only takes it up."""
 CURL_TIME_S = 1.2
 """Time the curl is given before lifting (the arms wrap and settle)."""
 LIFT_SPEED_M_S = 0.1
@@ -96,9 +98,8 @@ class ArrayPickBehaviour(Behaviour):
             speed = LIFT_SPEED_M_S if phase == "lift" else step.mount_speed_m_s
             fleet.move(step.mount, list(self.targets[phase]), min(speed, step.mount_speed_m_s))
         elif phase == "curl":
-            length = fleet.state(step.gripper).cables[self.grasp_i].length_m
             fleet.set_cables(step.gripper, [
-                {"cable": self.grasp, "mode": "position", "setpoint": length - CURL_PULL_M},
+                {"cable": self.grasp, "mode": "position", "setpoint": -CURL_PULL_M},
                 {"cable": self.open, "mode": "relaxed", "setpoint": 0.0},
             ])
         elif phase == "release":

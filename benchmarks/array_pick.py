@@ -1,0 +1,187 @@
+"""Array-gripper pick cycles: success rate per object and per number of arms (the paper's Figure 6C).
+
+The paper picks ten objects of different shapes (Figure 6E, Table S2; five trials each) with arrays
+of 3 to 8 SpiRobs and reaches more than 90 % with six. Here: the MuJoCo gripper
+(devices/array_gripper.yaml, the sim's `arms` option set through DeviceConfig.model_copy) under
+the simulated rigid arm, on LocalFleet (simulated time), through the mission engine's `array_pick`
+step (spirob_fleet.mission.strategies.array) with the parameters of missions/array_pick_cycles.yaml.
+Each trial places the object afresh at the pick spot with a seeded jitter (±JITTER_M in x and y, a
+random turn about z), runs one pick cycle (approach, descend, curl, lift, hold check, release) and
+removes it. Trees stand on their base disc.
+
+Run:  .venv/bin/python benchmarks/array_pick.py [--arms 3 4 5 6 7 8] [--objects tree4 ball …]
+                                               [--trials 5] [--merge]
+Writes benchmarks/results/array_pick.json (with --merge, updates the arm counts it ran) and prints
+the arms × object table. The machine is shared: wall times are under load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+# benchmarks/ holds a logging.py: keep this folder off sys.path so `import logging` finds the stdlib.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+sys.path.insert(0, str(ROOT))
+
+from spirob_fleet.device_config import load_device_file  # noqa: E402
+from spirob_fleet.mission.engine import MissionEngine  # noqa: E402
+from spirob_fleet.mission.local import LocalFleet  # noqa: E402
+from spirob_fleet.mission.spec import MissionSpec  # noqa: E402
+
+RESULT = ROOT / "benchmarks" / "results" / "array_pick.json"
+PICK_AT = (0.3, 0.0)
+JITTER_M = 0.01
+
+OBJECTS: dict[str, dict[str, Any]] = {
+    "tree8": {"kind": "tree", "branches": 8, "z": 0.0},
+    "tree4": {"kind": "tree", "branches": 4, "z": 0.0},
+    "tree2": {"kind": "tree", "branches": 2, "z": 0.0},
+    "tree16": {"kind": "tree", "branches": 16, "z": 0.0},
+    "tennis_ball": {"kind": "sphere", "diameter_m": 0.065, "mass_kg": 0.058, "z": 0.0325},
+    "small_ball": {"kind": "sphere", "diameter_m": 0.04, "z": 0.02},
+    "pot": {"kind": "pot", "diameter_m": 0.16, "height_m": 0.12, "z": 0.0},
+    "box": {"kind": "box", "size_m": [0.05, 0.05, 0.05], "z": 0.025},
+    "bottle": {"kind": "cylinder", "diameter_m": 0.04, "height_m": 0.15, "z": 0.075},
+    "egg": {"kind": "egg", "z": 0.0285},
+}
+"""Ten objects like the paper's Table S2: trees of 2/4/8/16 branches, balls, pot, box, bottle, egg."""
+
+PICK = {
+    "type": "array_pick", "gripper": "array_gripper", "mount": "rigid_arm",
+    "approach_height_m": 0.55, "grasp_height_m": 0.30, "lift_height_m": 0.55,
+    "curl_tension_n": 60.0, "release_tension_n": 20.0, "mount_speed_m_s": 0.25, "settle_s": 0.5,
+    "timeout_s": 30.0, "on_failure": "skip",
+}
+"""The pick step of missions/array_pick_cycles.yaml."""
+
+
+def fleet_with_arms(arms: int) -> LocalFleet:
+    """The gripper with `arms` arms and the rigid arm (its flange at the sim's arms-down orientation)."""
+    gripper = load_device_file(ROOT / "devices" / "array_gripper.yaml")
+    sim = {**gripper.backends.get("sim", {}), "arms": arms}
+    gripper = gripper.model_copy(update={"backends": {**gripper.backends, "sim": sim}})
+    arm = load_device_file(ROOT / "devices" / "rigid_arm.yaml")
+    mount = {**arm.backends["mount_sim"], "home_quat_wxyz": [1.0, 0.0, 0.0, 0.0]}
+    arm = arm.model_copy(update={"backends": {**arm.backends, "mount_sim": mount}})
+    return LocalFleet([gripper, arm])
+
+
+def trial_steps(name: str, trial: int, rng: np.random.Generator) -> list[dict[str, Any]]:
+    """Place the object (jittered), pick it, take it away."""
+    spec = dict(OBJECTS[name])
+    z = spec.pop("z")
+    dx, dy = rng.uniform(-JITTER_M, JITTER_M, 2)
+    yaw = rng.uniform(0, 2 * math.pi)
+    x, y = PICK_AT[0] + dx, PICK_AT[1] + dy
+    obj = f"{name}_{trial}"
+    add = [{**spec, "name": obj, "position_m": [x, y, z],
+                "quat_wxyz": [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]}]
+    return [
+        {"type": "scene", "device": "array_gripper", "add": add},
+        {**PICK, "name": f"pick {obj}", "object": obj},
+        {"type": "scene", "device": "array_gripper", "remove": [a["name"] for a in add]},
+    ]
+
+
+def run_object(fleet: LocalFleet, name: str, trials: int, rng: np.random.Generator) -> dict[str, Any]:
+    """`trials` pick cycles of one object in one mission; per-trial outcome and measured values."""
+    steps: list[dict[str, Any]] = [{"type": "activate", "devices": ["array_gripper", "rigid_arm"]}]
+    for k in range(trials):
+        steps += trial_steps(name, k, rng)
+    spec = MissionSpec.model_validate({"name": "array_pick_bench", "steps": steps})
+    started = time.perf_counter()
+    sim_started = fleet.now_s()
+    result = MissionEngine(spec, fleet).run()
+    wall = time.perf_counter() - started
+    picks = result.records("array_pick")
+    rows = []
+    for rec in picks:
+        m = rec.measured
+        rows.append({"held": bool(m.get("held", False)), "status": rec.status, "message": rec.message,
+                     "object_lift_m": m.get("object_lift_m"), "hold_tension_n": m.get("hold_tension_n"),
+                     "curl_tension_n": m.get("curl_tension_n"), "contact_force_n": m.get("contact_force_n"),
+                     "phase_s": m.get("phase_s")})
+    ok = sum(r["held"] for r in rows)
+    return {"trials": len(rows), "successes": ok, "success_rate": ok / max(1, len(rows)),
+            "mission_outcome": result.outcome, "wall_s": round(wall, 1),
+            "sim_s": round(fleet.now_s() - sim_started, 2), "picks": rows}
+
+
+def main() -> int:
+    """Run the benchmark, print the table, write the JSON."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--arms", type=int, nargs="+", default=[6])
+    ap.add_argument("--objects", nargs="+", default=list(OBJECTS), choices=list(OBJECTS))
+    ap.add_argument("--trials", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument(
+        "--merge", action="store_true", help="update the arm counts run in an existing result file",
+    )
+    ap.add_argument("--out", type=Path, default=RESULT)
+    args = ap.parse_args()
+
+    table: dict[str, dict[str, Any]] = {}
+    for arms in args.arms:
+        rng = np.random.default_rng(args.seed)
+        with fleet_with_arms(arms) as fleet:
+            row: dict[str, Any] = {}
+            for name in args.objects:
+                row[name] = run_object(fleet, name, args.trials, rng)
+                r = row[name]
+                print(f"arms {arms} {name:12s} {r['successes']}/{r['trials']}  "
+                      f"({r['wall_s']:.0f} s wall for {r['sim_s']:.0f} s simulated)", flush=True)
+                total = sum(r["successes"] for r in row.values())
+                n = sum(r["trials"] for r in row.values())
+                table[str(arms)] = {"objects": row, "success_rate": total / max(1, n), "trials": n}
+                done = name == args.objects[-1] and arms == args.arms[-1]
+                out = write(args, table, complete=done)
+    print_table(out["by_arms"])
+    print(f"wrote {args.out}")
+    return 0
+
+
+def write(args: argparse.Namespace, table: dict[str, Any], complete: bool) -> dict[str, Any]:
+    """Write the result file after every object (a run cut short keeps what it measured); with --merge,
+    the arm counts already in the file (e.g. from a run in parallel) are kept unless run here."""
+    old = json.loads(args.out.read_text()).get("by_arms", {}) if args.merge and args.out.exists() else {}
+    merged = {**old, **table}
+    out = {
+        "benchmark": "array_pick",
+        "what": "array gripper pick cycles in MuJoCo through the mission engine (array_pick step)",
+        "pick_step": PICK,
+        "jitter_m": JITTER_M,
+        "seed": args.seed,
+        "complete_this_run": complete,
+        "machine": {"python": platform.python_version(), "cpus": 2,
+                    "note": "shared with other work (under load)"},
+        "by_arms": dict(sorted(merged.items(), key=lambda kv: int(kv[0]))),
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(out, indent=1) + "\n")
+    return out
+
+
+def print_table(by_arms: dict[str, Any]) -> None:
+    """Success rate per arms × object (successes/trials) and per arm count."""
+    names = sorted({o for row in by_arms.values() for o in row["objects"]}, key=list(OBJECTS).index)
+    print("arms  " + " ".join(f"{n:>11s}" for n in names) + "      all")
+    for arms, row in by_arms.items():
+        cells = []
+        for n in names:
+            r = row["objects"].get(n)
+            cells.append(f"{r['successes']}/{r['trials']:<2d}".rjust(11) if r else " " * 11)
+        print(f"{arms:>4s}  " + " ".join(cells) + f"  {100 * row['success_rate']:5.1f} %")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

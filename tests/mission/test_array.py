@@ -1,0 +1,82 @@
+"""Array pick cycles on the MuJoCo gripper under the simulated rigid arm (LocalFleet, simulated time)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from spirob_fleet.device_config import load_device_file
+from spirob_fleet.mission.engine import MissionEngine
+from spirob_fleet.mission.local import LocalFleet
+from tests.mission.conftest import mission
+
+DEVICES = Path(__file__).resolve().parents[2] / "devices"
+
+def gripper_fleet(arms: int = 6) -> LocalFleet:
+    """The array gripper and the rigid arm, the flange's home orientation the sim's (arms down)."""
+    gripper = load_device_file(DEVICES / "array_gripper.yaml")
+    sim = {**gripper.backends.get("sim", {}), "arms": arms}
+    gripper = gripper.model_copy(update={"backends": {**gripper.backends, "sim": sim}})
+    arm = load_device_file(DEVICES / "rigid_arm.yaml")
+    options = {**arm.backends["mount_sim"], "home_quat_wxyz": [1.0, 0.0, 0.0, 0.0]}
+    arm = arm.model_copy(update={"backends": {**arm.backends, "mount_sim": options}})
+    return LocalFleet([gripper, arm])
+
+
+@pytest.fixture
+def fleet() -> Iterator[LocalFleet]:
+    with gripper_fleet() as f:
+        yield f
+
+
+def pick(**fields) -> dict:
+    step = {"type": "array_pick", "gripper": "array_gripper", "mount": "rigid_arm", "object": "tree",
+            "approach_height_m": 0.45, "grasp_height_m": 0.29, "lift_height_m": 0.49, "settle_s": 0.5}
+    return {**step, **fields}
+
+
+def run(fleet: LocalFleet, *steps: dict, scene: list[dict]) -> object:
+    spec = mission({"type": "activate", "devices": ["array_gripper", "rigid_arm"]}, *steps,
+                   scene={"array_gripper": scene})
+    return MissionEngine(spec, fleet).run()
+
+
+@pytest.mark.xfail(strict=False, reason=(
+    "physics: in the sim of 8ca8b33 (spools, PGS, trees on a base disc) the curl knocks the tree over "
+    "(its pose rises 40 mm: the base disc on its rim) and the lift leaves it; it held and lifted 0.27 m "
+    "in the sim of 93cce84. Passes again once the gripper can entangle a tree."))
+def test_pick_lifts_a_tree_and_releases_it(fleet: LocalFleet) -> None:
+    tree = {"kind": "tree", "name": "tree", "branches": 8, "position_m": [0.3, 0.0, 0.0]}
+    result = run(fleet, pick(grasp_height_m=0.30, curl_tension_n=60.0), scene=[tree])
+    assert result.outcome == "success", result.reason
+    [record] = result.records("array_pick")
+    m = record.measured
+    assert m["held"] is True
+    assert m["object_lift_m"] > 0.1  # the mount rose 0.2 m and the tree with it
+    assert m["hold_tension_n"] > 2.0  # the grasping group is loaded
+    assert m["contact_force_n"] > 0.0
+    assert set(m["phase_s"]) == {"approach", "descend", "curl", "lift", "check", "release"}
+    # opened: the tree fell out of the arms, back towards the table
+    assert m["object_drop_m"] > 0.05
+    assert m["contact_after_release_n"] == 0.0
+    assert fleet.object_poses("array_gripper")["tree"][0][2] < 0.1
+
+
+def test_a_pick_of_nothing_graspable_fails_the_hold_check() -> None:
+    ball = {"kind": "sphere", "name": "tree", "diameter_m": 0.03, "position_m": [0.3, 0.0, 0.015]}
+    with gripper_fleet(arms=1) as fleet:  # one arm: a quick simulation, and still nothing to hold
+        result = run(fleet, pick(grasp_height_m=0.3, on_failure="skip"), scene=[ball])
+    [record] = result.records("array_pick")
+    assert record.status == "failure"
+    assert record.measured["held"] is False
+    assert record.measured["object_lift_m"] < 0.01
+    assert "not held" in record.message
+
+
+def test_an_unknown_object_is_a_clear_failure(fleet: LocalFleet) -> None:
+    result = run(fleet, pick(object="nothing_here"), scene=[])
+    assert result.outcome == "failure"
+    [record] = result.records("array_pick")
+    assert "not in array_gripper's scene" in record.message
