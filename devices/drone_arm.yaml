@@ -5,7 +5,9 @@ description: 3-cable SpiRob under the drone, three M2006 motors through C610 dri
 design: drone_arm
 backend: sim
 backends:
-  sim: {}
+  # no floor plane: the arm hangs 1 m under the drone, which stands on the ground before take-off and
+  # after landing (a floor would hold the arm 1 m deep in it); missions place ground pads as objects
+  sim: {table: false}
   ideal: {}
   dji_can: {interface: socketcan, channel: can0, bitrate: 1000000}
 cables:

@@ -1,0 +1,74 @@
+# The drone grasps a plastic barrel by its handle with the 1 m 3-cable arm under it (the paper's
+# Figure 5F): take off, fly to a hover point beside the barrel, hold, whip the arm toward the handle
+# and curl it, climb with the barrel, fly back, lower it, release, land.
+#   spirob-fleet up                      (one terminal: router, agents, vehicle sim, bridge)
+#   spirob-fleet mission run missions/drone_hover_grasp.yaml
+# Frames: the scene is in drone_arm's simulation, in the world ENU frame of the drone's pose (x east,
+# y north, z up; the drone takes off at the origin); drone go-tos are local NED (north, east, down).
+# With yaw 0 the drone faces north, so the arm's whip (away from cable c1) goes north (+y): the
+# hover point is 0.14 m south of the handle and 0.65 m above it (the geometry of tests/mission/
+# test_whip.py's bar). The barrel's handle bar lies east-west, across the whip.
+# The grasp is measured, not assumed: whip_curl says whether the arm presses on the barrel after the
+# curl; the climb's lift check compares the barrel's height in the simulation with the drone's.
+name: drone_hover_grasp
+description: the drone hovers beside a barrel, the arm whips to its handle, curls, lifts and carries it
+# drone_arm's simulation has no floor (the drone stands on the ground with the arm hanging 1 m under
+# it): a fixed ground pad from 1 m to 3.8 m north carries the barrel and, later, where it is put down.
+scene:
+  drone_arm:
+    - {kind: box, name: ground, size_m: [1.0, 2.8, 0.05], position_m: [0.0, 2.4, -0.025], fixed: true}
+    - {kind: barrel, name: barrel, position_m: [0.0, 3.14, 0.0], quat_wxyz: [0.7071068, 0.0, 0.0, 0.7071068]}
+steps:
+  - type: activate
+    devices: [drone_arm]
+  - {type: drone, name: arm the drone, action: arm}
+  - {type: drone, name: take off, action: takeoff, altitude_m: 2.0}
+  - {type: drone, name: approach high, action: goto, position_ned_m: [2.0, 0.0, -2.0], tolerance_m: 0.3}
+  - {type: drone, name: descend beside the barrel, action: goto, position_ned_m: [2.6, 0.0, -1.06],
+     tolerance_m: 0.2}
+  - {type: drone, name: creep to the hover point, action: goto, position_ned_m: [3.0, 0.0, -1.06],
+     tolerance_m: 0.1}
+  - {type: drone, name: hover, action: hold, duration_s: 1.0, tolerance_m: 0.3}
+  # The whip's catch depends on how the arm swings and where the drone drifts (a free barrel is
+  # also pushed): straighten the arm (cables back to their zero), let it hang still, whip and curl; try again if the handle was missed.
+  - type: sequence
+    name: grasp the handle
+    retries: 4
+    steps:
+      - type: cables
+        name: straighten and hang still
+        device: drone_arm
+        set:
+          - {cable: c1, mode: position, setpoint: 0.0 m}
+          - {cable: c2, mode: position, setpoint: 0.0 m}
+          - {cable: c3, mode: position, setpoint: 0.0 m}
+        hold_s: 3.0
+      - type: whip_curl
+        name: whip to the handle and curl
+        device: drone_arm
+        whip_cable: c1
+        curl_cables: [c2, c3]
+        curl_tension_n: 30 N
+        curl_time_s: 1.0
+        target: {object: barrel}
+  # the whip's 30 N curl catches the handle; pulled harder it holds the barrel through the climb
+  # (at 30 N it slipped off the tip half-way up in simulation)
+  - type: cables
+    name: tighten the grasp
+    device: drone_arm
+    set:
+      - {cable: c2, mode: force, setpoint: 50 N}
+      - {cable: c3, mode: force, setpoint: 50 N}
+    hold_s: 1.0
+  - {type: drone, name: climb with the barrel, action: goto, position_ned_m: [3.0, 0.0, -2.3], tolerance_m: 0.2}
+  - {type: drone, name: hold up, action: hold, duration_s: 2.0, tolerance_m: 0.5}
+  - {type: drone, name: fly back, action: goto, position_ned_m: [1.6, 0.0, -2.3], tolerance_m: 0.3}
+  - {type: drone, name: lower the barrel, action: goto, position_ned_m: [1.6, 0.0, -0.7], tolerance_m: 0.15}
+  - type: safe
+    name: release (relax the cables)
+    devices: [drone_arm]
+    action: relax
+  - {type: wait, name: let go, duration_s: 2.0}
+  - {type: drone, name: climb away, action: goto, position_ned_m: [1.6, 0.0, -1.8], tolerance_m: 0.3}
+  - {type: drone, name: move aside, action: goto, position_ned_m: [-1.0, 0.0, -1.8], tolerance_m: 0.3}
+  - {type: drone, name: land, action: land}
