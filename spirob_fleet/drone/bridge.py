@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import threading
+import time
 from typing import Any
 
 from spirob_fleet.drone.frames import attitude_enu_quat, ned_to_enu
@@ -60,19 +61,24 @@ class DroneBridge:
 
     def _on_lost(self, event: LinkLost) -> None:
         self._event(
-            event="link_lost",
+            "link_lost",
+            f"no heartbeat for {event.heartbeat_age_s:.1f} s; action {event.action.value}",
+            event.stamp_s,
             heartbeat_age_s=event.heartbeat_age_s,
             timeout_s=event.timeout_s,
             action=event.action.value,
-            stamp_s=event.stamp_s,
         )
 
     def _on_regained(self, state: VehicleState) -> None:
-        self._event(event="link_regained", mode=state.mode, armed=state.armed)
+        self._event("link_regained", f"heartbeats back (mode {state.mode})", state.stamp_s,
+                    mode=state.mode, armed=state.armed)
 
-    def _event(self, **fields: Any) -> None:
+    def _event(self, kind: str, message: str, stamp_s: float, **data: Any) -> None:
+        """An event in the fleet's event format (the same fields the agents' events have)."""
         if not self._stop.is_set():
-            self._event_pub.put(json.dumps({"device": self.drone, **fields}))
+            payload = {"device": self.drone, "kind": kind, "message": message, "stamp_s": stamp_s,
+                       "wall_s": time.time(), "data": data}
+            self._event_pub.put(json.dumps(payload))
 
     def __enter__(self) -> DroneBridge:
         return self

@@ -63,8 +63,8 @@ def _fly_and_lose_the_link(sim, opts, lost, regained, fleet, keys, events, timeo
             assert event.last_state.armed and event.last_state.mode == "guided"
             assert link.state().link_lost
             published = events.get(timeout=5)  # the bridge tells the fleet too
-            assert published["event"] == "link_lost" and published["action"] == "land"
-            assert published["heartbeat_age_s"] > timeout_s
+            assert published["kind"] == "link_lost" and published["data"]["action"] == "land"
+            assert published["data"]["heartbeat_age_s"] > timeout_s
         finally:
             os.kill(sim.proc.pid, signal.SIGCONT)
         assert link.wait_for(lambda s: not s.link_lost, 10.0, raise_on_link_loss=False) is not None
