@@ -14,10 +14,13 @@ from typing import Any
 from spirob_fleet.errors import ConfigError
 
 DEFAULT_MISSIONS = (
+    "missions/octopus_grasp.yaml",
     "missions/drone_hover_grasp.yaml",
     "missions/array_pick_demo.yaml",
-    "missions/octopus_grasp.yaml",
 )
+SLOW_DEVICES = ("array_gripper",)
+"""Devices whose MuJoCo model runs slower than real time on a 2-core machine (the 6-arm gripper: 0.5–0.9×).
+The demo leaves them out of the live fleet and runs their missions in-process on simulated time."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -33,6 +36,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--devices", type=Path, default=Path("devices"))
     p.add_argument("--runs-dir", type=Path, default=Path("runs"))
     p.add_argument("--startup-timeout-s", type=float, default=180.0)
+    p.add_argument(
+        "--live-all",
+        action="store_true",
+        help="also run the slow devices (" + ", ".join(SLOW_DEVICES) + ") as live agents",
+    )
     p.set_defaults(func=run)
 
 
@@ -68,11 +76,58 @@ def _highlights(result: Any) -> list[str]:
     return lines[:8]
 
 
+def _connect(endpoint: str, up: subprocess.Popen, log_path: Path, deadline: float) -> Any:
+    """A FleetClient once the fleet's router answers (it takes a moment to start)."""
+    from spirob_fleet.errors import SpirobError
+    from spirob_fleet.fleet.client import FleetClient
+    from spirob_fleet.fleet.network import FleetNetwork
+
+    while True:
+        if up.poll() is not None:
+            raise ConfigError(
+                f"the fleet stopped at start (exit code {up.returncode})", hint=f"see {log_path}"
+            )
+        try:
+            return FleetClient.connect(FleetNetwork(connect=(endpoint,)))
+        except SpirobError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.3)
+
+
+def _run_local(spec: Any, devices_dir: Path, runs_dir: Path, observers: list[Any], source: str) -> Any:
+    """A mission on an in-process fleet of its devices, in a run folder with its step recording."""
+    from spirob_fleet.device_config import load_device_file
+    from spirob_fleet.mission.engine import MissionEngine
+    from spirob_fleet.mission.local import LocalFleet
+    from spirob_fleet.mission.observers import RecorderObserver
+    from spirob_fleet.recording.mission_recorder import MissionRecorder
+    from spirob_fleet.recording.runs import Run
+
+    files = [p for p in sorted(devices_dir.glob("*.yaml")) if load_device_file(p).name in spec.devices()]
+    run = Run.create(runs_dir, wall_s=time.time(), mission=spec.name, devices=tuple(spec.devices()))
+    recorder = MissionRecorder(run.dir, run.manifest.recording_id, spec.name)
+    outcome = "failure"
+    try:
+        with LocalFleet.from_files(files) as fleet:
+            engine = MissionEngine(
+                spec,
+                fleet,
+                run_dir=run.dir,
+                source=source,
+                observers=[*observers, RecorderObserver(recorder)],
+            )
+            result = engine.run()
+            outcome = result.outcome
+            return result
+    finally:
+        recorder.close()
+        run.finish(outcome, time.time())
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the demo; exit code 0 when every mission succeeded."""
     from spirob_fleet.device_config import DeviceKind, load_device_file
-    from spirob_fleet.fleet.client import FleetClient
-    from spirob_fleet.fleet.network import FleetNetwork
     from spirob_fleet.mission.live import run_mission_live
     from spirob_fleet.mission.observers import ProgressPrinter
     from spirob_fleet.mission.spec import load_mission
@@ -82,7 +137,8 @@ def run(args: argparse.Namespace) -> int:
     configs = [load_device_file(p) for p in sorted(args.devices.glob("*.yaml"))]
     if not configs:
         raise ConfigError(f"no device files in {args.devices}", hint="run from the repository root")
-    agents = [c.name for c in configs if c.kind is not DeviceKind.DRONE]
+    slow = set() if args.live_all else set(SLOW_DEVICES)
+    agents = [c.name for c in configs if c.kind is not DeviceKind.DRONE and c.name not in slow]
     args.runs_dir.mkdir(parents=True, exist_ok=True)
     endpoint = f"tcp/127.0.0.1:{_free_port()}"
     log_path = args.runs_dir / "demo-fleet.log"
@@ -106,20 +162,26 @@ def run(args: argparse.Namespace) -> int:
         )
     results = []
     try:
-        with FleetClient.connect(FleetNetwork(connect=(endpoint,))) as client:
+        with _connect(endpoint, up, log_path, time.monotonic() + args.startup_timeout_s) as client:
             client.wait_for_devices(agents, timeout_s=args.startup_timeout_s)
             print(f"fleet up in {time.monotonic() - t0:.1f} s: {', '.join(client.devices())}")
             for path, spec in specs:
-                print(f"\n=== mission {spec.name} ({path})")
-                result = run_mission_live(
-                    spec,
-                    client,
-                    runs_dir=args.runs_dir,
-                    devices_dir=args.devices,
-                    observers=[ProgressPrinter(leaves_only=True)],
-                    preflight_timeout_s=30.0,
-                    source=str(path),
-                )
+                local = bool(slow & set(spec.devices()))
+                where = "in-process, simulated time" if local else "live fleet"
+                print(f"\n=== mission {spec.name} ({path}, {where})")
+                observers = [ProgressPrinter(leaves_only=True)]
+                if local:
+                    result = _run_local(spec, args.devices, args.runs_dir, observers, str(path))
+                else:
+                    result = run_mission_live(
+                        spec,
+                        client,
+                        runs_dir=args.runs_dir,
+                        devices_dir=args.devices,
+                        observers=observers,
+                        preflight_timeout_s=30.0,
+                        source=str(path),
+                    )
                 results.append((path, result))
     finally:
         _stop(up)

@@ -1,0 +1,34 @@
+# One pick cycle of the 6-arm array gripper on the rigid arm (the paper's Figure 6B), as the demo runs
+# it: approach above an 8-branch tree, descend around it, curl, lift, check the hold, release, go home.
+# missions/array_pick_cycles.yaml runs N cycles over several objects and reports rates per object.
+#   spirob-fleet mission run missions/array_pick_demo.yaml          # with `spirob-fleet up` running
+name: array_pick_demo
+description: one array-gripper pick cycle on an 8-branch tree
+scene:
+  array_gripper:
+    - {kind: tree, name: tree8, branches: 8, position_m: [0.3, -0.25, 0.0]}
+steps:
+  - type: activate
+    devices: [array_gripper, rigid_arm]
+  - type: array_pick
+    name: pick tree8
+    gripper: array_gripper
+    mount: rigid_arm
+    object: tree8
+    approach_height_m: 0.55 m
+    grasp_height_m: 0.30 m
+    lift_height_m: 0.55 m
+    curl_tension_n: 60 N
+    release_tension_n: 20 N
+    mount_speed_m_s: 0.25 m/s
+    settle_s: 0.5 s
+    timeout_s: 60 s
+  - type: move_mount
+    name: home
+    device: rigid_arm
+    position_m: [0.3, 0.0, 0.6]
+    timeout_s: 20 s
+  - type: scene
+    name: clear the table
+    device: array_gripper
+    remove: [tree8]
