@@ -30,7 +30,7 @@ steps:
      tolerance_m: 0.1}
   - {type: drone, name: hover, action: hold, duration_s: 1.0, tolerance_m: 0.3}
   # The whip's catch depends on how the arm swings and where the drone drifts (a free barrel is
-  # also pushed): straighten the arm (cables back to their zero), let it hang still, whip and curl; try again if the handle was missed.
+  # also pushed): straighten the arm (cables back to their zero), let it hang limp and still, whip and curl; try again if the handle was missed.
   - type: sequence
     name: grasp the handle
     retries: 4
@@ -42,7 +42,15 @@ steps:
           - {cable: c1, mode: position, setpoint: 0.0 m}
           - {cable: c2, mode: position, setpoint: 0.0 m}
           - {cable: c3, mode: position, setpoint: 0.0 m}
-        hold_s: 3.0
+        hold_s: 1.5
+      - type: cables
+        name: go limp
+        device: drone_arm
+        set:
+          - {cable: c1, mode: relaxed}
+          - {cable: c2, mode: relaxed}
+          - {cable: c3, mode: relaxed}
+        hold_s: 1.5
       - type: whip_curl
         name: whip to the handle and curl
         device: drone_arm
