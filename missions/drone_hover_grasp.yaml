@@ -35,6 +35,7 @@ steps:
     name: grasp the handle
     retries: 4
     steps:
+      - {type: activate, name: (re)activate the arm, devices: [drone_arm]}   # after a watchdog stop
       - type: cables
         name: straighten and hang still
         device: drone_arm
