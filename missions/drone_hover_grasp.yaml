@@ -8,6 +8,10 @@
 # With yaw 0 the drone faces north, so the arm's whip (away from cable c1) goes north (+y): the
 # hover point is 0.14 m south of the handle and 0.65 m above it (the geometry of tests/mission/
 # test_whip.py's bar). The barrel's handle bar lies east-west, across the whip.
+# Status (Dec 2026, 2-core machine): the flight works live; the grasp works on simulated time
+# (tests/mission/test_drone_mission.py) but not yet live: the curled arm's simulation needs ~1.5
+# CPU-s per simulated second, so during the whip the drone_arm agent falls behind real time, its
+# telemetry stalls 0.5-2 s and its 0.5 s watchdog stops it.
 # The grasp is measured, not assumed: whip_curl says whether the arm presses on the barrel after the
 # curl; the climb's lift check compares the barrel's height in the simulation with the drone's.
 name: drone_hover_grasp
