@@ -12,7 +12,7 @@ backends:
     max_speed_m_s: 0.25
     max_angular_speed_rad_s: 1.5
     home_position_m: [0.3, 0.0, 0.5]
-    home_quat_wxyz: [0.0, 1.0, 0.0, 0.0]
+    home_quat_wxyz: [1.0, 0.0, 0.0, 0.0]   # the gripper hangs arms-down in this orientation (its sim frame)
 safe_action: hold
 watchdog_s: 1.0
 telemetry_hz: 100
