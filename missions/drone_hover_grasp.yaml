@@ -65,18 +65,19 @@ steps:
         curl_time_s: 1.0
         target: {object: barrel}
   # the whip's 30 N curl catches the handle; pulled harder it holds the barrel through the climb
-  # (at 30 N it slipped off the tip half-way up in simulation)
+  # (in simulation it slipped off the tip half-way up at 30 N, and fell off in the carry at 50 N;
+  # 58 N is under the M2006 cables' 60 N limit)
   - type: cables
     name: tighten the grasp
     device: drone_arm
     set:
-      - {cable: c2, mode: force, setpoint: 50 N}
-      - {cable: c3, mode: force, setpoint: 50 N}
+      - {cable: c2, mode: force, setpoint: 58 N}
+      - {cable: c3, mode: force, setpoint: 58 N}
     hold_s: 1.0
   - {type: drone, name: climb with the barrel, action: goto, position_ned_m: [3.0, 0.0, -2.3], tolerance_m: 0.2}
   - {type: drone, name: hold up, action: hold, duration_s: 2.0, tolerance_m: 0.5}
   - {type: drone, name: fly back, action: goto, position_ned_m: [1.6, 0.0, -2.3], tolerance_m: 0.3}
-  - {type: drone, name: lower the barrel, action: goto, position_ned_m: [1.6, 0.0, -0.7], tolerance_m: 0.15}
+  - {type: drone, name: lower the barrel, action: goto, position_ned_m: [1.6, 0.0, -0.62], tolerance_m: 0.15}
   - type: safe
     name: release (relax the cables)
     devices: [drone_arm]
