@@ -155,36 +155,37 @@ def run(args: argparse.Namespace) -> int:
                 str(args.devices),
                 "--listen",
                 endpoint,
+                *(["--skip", *sorted(slow)] if slow else []),
             ],
             stdout=log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
         )
+    live = [(p, spec) for p, spec in specs if not slow & set(spec.devices())]
+    local = [(p, spec) for p, spec in specs if slow & set(spec.devices())]
     results = []
     try:
         with _connect(endpoint, up, log_path, time.monotonic() + args.startup_timeout_s) as client:
             client.wait_for_devices(agents, timeout_s=args.startup_timeout_s)
             print(f"fleet up in {time.monotonic() - t0:.1f} s: {', '.join(client.devices())}")
-            for path, spec in specs:
-                local = bool(slow & set(spec.devices()))
-                where = "in-process, simulated time" if local else "live fleet"
-                print(f"\n=== mission {spec.name} ({path}, {where})")
-                observers = [ProgressPrinter(leaves_only=True)]
-                if local:
-                    result = _run_local(spec, args.devices, args.runs_dir, observers, str(path))
-                else:
-                    result = run_mission_live(
-                        spec,
-                        client,
-                        runs_dir=args.runs_dir,
-                        devices_dir=args.devices,
-                        observers=observers,
-                        preflight_timeout_s=30.0,
-                        source=str(path),
-                    )
+            for path, spec in live:
+                print(f"\n=== mission {spec.name} ({path}, live fleet)")
+                result = run_mission_live(
+                    spec,
+                    client,
+                    runs_dir=args.runs_dir,
+                    devices_dir=args.devices,
+                    observers=[ProgressPrinter(leaves_only=True)],
+                    preflight_timeout_s=30.0,
+                    source=str(path),
+                )
                 results.append((path, result))
     finally:
         _stop(up)
+    for path, spec in local:  # after the live fleet has stopped: the whole machine for the slow model
+        print(f"\n=== mission {spec.name} ({path}, in-process on simulated time)")
+        observers = [ProgressPrinter(leaves_only=True)]
+        results.append((path, _run_local(spec, args.devices, args.runs_dir, observers, str(path))))
     print(f"\n=== summary ({time.monotonic() - t0:.1f} s in all)")
     for _, result in results:
         run_id = result.result_file.parent.name if result.result_file else "-"
