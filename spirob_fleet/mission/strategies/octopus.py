@@ -19,11 +19,10 @@ from enum import StrEnum
 from typing import Any
 
 from spirob_fleet.cable.models import CableMode
-from spirob_fleet.errors import ConfigError
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext
-from spirob_fleet.mission.port import cable_command, cable_index
+from spirob_fleet.mission.port import cable_command
 from spirob_fleet.mission.strategies import octopus_rule as rule
 from spirob_fleet.mission.strategies.octopus_scene import SceneWatch
 
@@ -77,19 +76,7 @@ class OctopusGraspBehaviour(Behaviour):
         self.device = step.device
         self.phase: Phase | None = None
         ctx.drive(self.device)
-        names = ctx.fleet.cable_names(self.device)
-        try:
-            self.hold = cable_index(names, step.hold_cable)
-            self.reach = cable_index(names, step.reach_cable)
-        except KeyError as exc:
-            raise ConfigError(
-                f"{self.device}: {exc.args[0]}", hint="name the cables of the device file"
-            ) from None
-        if self.hold == self.reach:
-            raise ConfigError(
-                f"{self.device}: hold_cable and reach_cable are the same cable",
-                hint="a 2-cable grasp holds with one cable and reaches with the other",
-            )
+        self.hold, self.reach = rule.hold_and_reach(ctx, self.device, step.hold_cable, step.reach_cable)
         calibration = rule.device_calibration(ctx, self.device)
         self.empty_grasp_m = _empty_grasp_length(calibration, step.grasp_tension_n or DEFAULT_GRASP_TENSION_N)
         self.threshold = rule.threshold(ctx, self.device, step.contact_current_a)

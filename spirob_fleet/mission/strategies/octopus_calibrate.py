@@ -20,12 +20,11 @@ import time
 from typing import Any
 
 from spirob_fleet.cable.models import CableMode
-from spirob_fleet.errors import ConfigError
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.calibration import store_of
 from spirob_fleet.mission.context import MissionContext
-from spirob_fleet.mission.port import cable_command, cable_index
+from spirob_fleet.mission.port import cable_command
 from spirob_fleet.mission.strategies import octopus as grasp
 from spirob_fleet.mission.strategies import octopus_rule as rule
 
@@ -44,19 +43,7 @@ class CalibrateContactBehaviour(Behaviour):
         step = self.step
         self.device = step.device
         ctx.drive(self.device)
-        names = ctx.fleet.cable_names(self.device)
-        try:
-            self.hold = cable_index(names, step.hold_cable)
-            self.reach = cable_index(names, step.reach_cable)
-        except KeyError as exc:
-            raise ConfigError(
-                f"{self.device}: {exc.args[0]}", hint="name the cables of the device file"
-            ) from None
-        if self.hold == self.reach:
-            raise ConfigError(
-                f"{self.device}: hold_cable and reach_cable are the same cable",
-                hint="a 2-cable arm holds with one cable and reaches with the other",
-            )
+        self.hold, self.reach = rule.hold_and_reach(ctx, self.device, step.hold_cable, step.reach_cable)
         coeffs = rule.coefficients(step, rule.device_calibration(ctx, self.device))
         p, alpha, _ = rule.target_polar(ctx, self.device, step.target)
         centre = coeffs.f1_n(p, alpha)

@@ -24,6 +24,7 @@ import numpy as np
 from spirob_fleet.errors import ConfigError
 from spirob_fleet.mission.calibration import CalibrationStore
 from spirob_fleet.mission.context import MissionContext, polar_in_arm_plane
+from spirob_fleet.mission.port import cable_index
 
 PAPER_COEFFS = (14.0, 13.0, 5.0)
 """The paper's (c0, c1, c2) for its own robot (determined experimentally)."""
@@ -282,3 +283,19 @@ def fit_coefficients_to_sweep(
     best = np.lexsort((margin.ravel(), score.ravel()))[-1]
     i = np.unravel_index(best, g0.shape)
     return (float(g0[i]), float(g1[i]), float(g2[i])), int(score[i])
+
+
+def hold_and_reach(ctx: Any, device: str, hold_cable: str | int, reach_cable: str | int) -> tuple[int, int]:
+    """Indices of the holding and the reaching cable of a 2-cable arm; ConfigError if unknown or the same."""
+    names = ctx.fleet.cable_names(device)
+    try:
+        hold = cable_index(names, hold_cable)
+        reach = cable_index(names, reach_cable)
+    except KeyError as exc:
+        raise ConfigError(f"{device}: {exc.args[0]}", hint="name the cables of the device file") from None
+    if hold == reach:
+        raise ConfigError(
+            f"{device}: hold_cable and reach_cable are the same cable",
+            hint="a 2-cable arm holds with one cable and reaches with the other",
+        )
+    return hold, reach
