@@ -10,7 +10,6 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
-import os
 import secrets
 import time
 import uuid
@@ -19,6 +18,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from spirob_fleet.atomic import write_bytes_atomic
 from spirob_fleet.recording.errors import CorruptRun, RecordingError, RunNotFound
 
 MANIFEST = "run.json"
@@ -56,15 +56,6 @@ def new_run_id(wall_s: float) -> str:
     return f"{stamp}-{int(wall_s * 1000) % 1000:03d}-{secrets.token_hex(3)}"
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
 @contextlib.contextmanager
 def _locked(run_dir: Path) -> Iterator[None]:
     with open(run_dir / ".run.lock", "a") as lock:
@@ -88,7 +79,7 @@ def read_manifest(run_dir: Path) -> RunManifest:
 
 def write_manifest(run_dir: Path, manifest: RunManifest) -> None:
     """Write a manifest atomically."""
-    _write_atomic(Path(run_dir) / MANIFEST, manifest.model_dump_json(indent=2) + "\n")
+    write_bytes_atomic(Path(run_dir) / MANIFEST, (manifest.model_dump_json(indent=2) + "\n").encode())
 
 
 class Run:
