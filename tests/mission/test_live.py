@@ -5,9 +5,7 @@ from __future__ import annotations
 import io
 import json
 import signal
-import socket
 import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -18,38 +16,19 @@ from spirob_fleet.fleet.client import FleetClient
 from spirob_fleet.fleet.network import FleetNetwork, ZenohMode, open_session
 from spirob_fleet.mission.live import run_mission_live
 from spirob_fleet.mission.observers import ProgressPrinter
+from tests.fleet.fleetproc import free_tcp_port, start_agent, stop_process
 from tests.mission.conftest import DEVICES, mission
-
-
-def _port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture
 def live_fleet() -> Iterator[tuple[str, FleetClient, dict[str, subprocess.Popen]]]:
-    endpoint = f"tcp/127.0.0.1:{_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     router = open_session(FleetNetwork(mode=ZenohMode.ROUTER, listen=(endpoint,), connect=()))
     procs: dict[str, subprocess.Popen] = {}
     client = None
     try:
-        for name in ("planar_arm", "rigid_arm"):
-            procs[name] = subprocess.Popen(
-                [
-                    sys.executable,
-                    "-m",
-                    "spirob_fleet.cli",
-                    "agent",
-                    str(DEVICES / f"{name}.yaml"),
-                    "--backend",
-                    "ideal" if name == "planar_arm" else "mount_sim",
-                    "--connect",
-                    endpoint,
-                ],
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
-            )
+        procs["planar_arm"] = start_agent(endpoint, DEVICES / "planar_arm.yaml", "--backend", "ideal")
+        procs["rigid_arm"] = start_agent(endpoint, DEVICES / "rigid_arm.yaml", "--backend", "mount_sim")
         client = FleetClient.connect(FleetNetwork(connect=(endpoint,)))
         client.wait_for_devices(["planar_arm", "rigid_arm"], timeout_s=60)
         yield endpoint, client, procs
@@ -57,13 +36,7 @@ def live_fleet() -> Iterator[tuple[str, FleetClient, dict[str, subprocess.Popen]
         if client is not None:
             client.close()
         for proc in procs.values():
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGTERM)
-                try:
-                    proc.wait(10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
+            stop_process(proc, timeout_s=10)
         router.close()
 
 
@@ -91,7 +64,7 @@ def test_a_mission_runs_on_agents_and_every_process_records_the_run(live_fleet, 
     assert client.state("planar_arm").cables[0].length_m < -0.003
 
 
-def test_killing_an_agent_mid_mission_ends_it_within_a_second(live_fleet, tmp_path: Path) -> None:
+def test_killing_an_agent_mid_mission_aborts_it_and_makes_the_others_safe(live_fleet, tmp_path: Path) -> None:
     _, client, procs = live_fleet
     spec = mission(
         {"type": "activate", "devices": ["planar_arm", "rigid_arm"]},
@@ -103,13 +76,11 @@ def test_killing_an_agent_mid_mission_ends_it_within_a_second(live_fleet, tmp_pa
         {"type": "wait", "duration_s": 30},
         {"type": "move_mount", "device": "rigid_arm", "position_m": [0.3, 0.0, 0.4]},
     )
-    killed = {}
 
     class KillWhenWaiting(ProgressPrinter):
         def step_started(self, record):
             if record.type == "wait":
                 procs["rigid_arm"].send_signal(signal.SIGKILL)
-                killed["at"] = time.monotonic()
 
     result = run_mission_live(
         spec,
@@ -118,9 +89,8 @@ def test_killing_an_agent_mid_mission_ends_it_within_a_second(live_fleet, tmp_pa
         devices_dir=DEVICES,
         observers=[KillWhenWaiting(io.StringIO())],
     )
-    ended = time.monotonic()
+    # how fast it ends (the "under a second") is measured by benchmarks/agent_loss.py
     assert result.outcome == "aborted" and "rigid_arm" in result.reason
-    assert ended - killed["at"] < 1.0
     saved = json.loads(result.result_file.read_text())
     assert saved["lost_devices"] == ["rigid_arm"] and saved["made_safe"] == ["planar_arm"]
     time.sleep(0.1)
