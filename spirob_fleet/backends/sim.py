@@ -3,7 +3,11 @@
 `create(config)` builds the device's scene (table, hanging, gripper or micro; see
 spirob_fleet.sim.scenes), its motors (GM6020 / M2006 models with their firmware loops) and their
 sensors, and returns a `SimCableGroup`. `poll(now_s)` steps the physics in 1 ms ticks until the
-simulated clock reaches `now_s` (the first poll fixes the device clock's epoch).
+simulated clock reaches `now_s` (the first poll fixes the device clock's epoch). With `max_slice_s`
+set (the fleet agent sets it), a poll steps at most that much simulated time: a simulation slower
+than real time then lags behind the device clock (`lag_s`, up to MAX_CATCH_UP_S, beyond which the
+clock skips ahead, counted in `skipped_s`) and catches up over the next polls, while whoever polls
+it (the agent) stays free to serve commands between the slices.
 
 Cable units: length is the paid-out length from the spool's zero (0 at start, negative pulled in),
 speed positive pays out, tension ≈ motor torque / spool radius, motor_current_a is the driver's
@@ -13,6 +17,7 @@ signed current in the motor's own sense (as the dji_can backend reports it).
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -36,10 +41,13 @@ from spirob_fleet.sim.motor import (
 )
 from spirob_fleet.sim.options import SimOptions, parse_options
 from spirob_fleet.sim.sensors import MotorSensors
-from spirob_fleet.sim.world import World
+from spirob_fleet.sim.world import MOTOR_TICK_S, World
 
 MAX_CATCH_UP_S = 5.0
-"""A poll never steps more than this much sim time; beyond it the device clock skips ahead."""
+"""The simulation lags the device clock by at most this much; beyond it the device clock skips ahead."""
+MAX_EXTRAPOLATE_S = 0.1
+"""A mount pose with a velocity moves the mount on along it for at most this long (device clock) until
+the next pose arrives: the arm sees the drone's motion, not its 30 Hz pose updates as jumps."""
 
 
 def create(config: DeviceConfig) -> SimCableGroup:
@@ -83,6 +91,15 @@ class SimCableGroup(CableGroupBase):
         self.world = World(scenes.build(self.scene, design, options))
         self._tendons = _tendon_map(config, self.world, self.scene)
         self._epoch_s: float | None = None
+        self.max_slice_s: float | None = None
+        """Simulated time one poll steps at most (None: all the way to the device clock) …"""
+        self.slice_budget_s: float | None = None
+        """… and the wall time it may take for it (None: no limit; at least one motor tick is stepped)."""
+        self.lag_s = 0.0
+        """How far the simulated clock was behind the device clock after the last poll (s)."""
+        self.skipped_s = 0.0
+        """Device-clock time never simulated because the simulation was more than MAX_CATCH_UP_S behind."""
+        self._mount_motion: tuple[np.ndarray, np.ndarray, tuple[float, ...], float] | None = None
         self.rng = np.random.default_rng(options.seed)
         self._radius = [c.spool_radius_m for c in config.cables]
         if config.read_only:
@@ -123,7 +140,18 @@ class SimCableGroup(CableGroupBase):
         behind = now_s - self._epoch_s - self.world.time_s
         if behind > MAX_CATCH_UP_S:
             self._epoch_s += behind - MAX_CATCH_UP_S
-        self.world.step_until(now_s - self._epoch_s)
+            self.skipped_s += behind - MAX_CATCH_UP_S
+        target = now_s - self._epoch_s
+        if self.max_slice_s is not None:
+            target = min(target, self.world.time_s + self.max_slice_s)
+        self._move_mount(now_s)
+        if self.slice_budget_s is None:
+            self.world.step_until(target)
+        else:  # tick by tick, until the target or the wall-time budget
+            deadline = time.perf_counter() + self.slice_budget_s
+            while self.world.time_s + MOTOR_TICK_S / 2 <= target and time.perf_counter() < deadline:
+                self.world.step(1)
+        self.lag_s = max(0.0, now_s - self._epoch_s - self.world.time_s)
         unstable = self.world.instability()
         if unstable is not None and self._fault is None:
             self._fail(unstable)
@@ -150,12 +178,32 @@ class SimCableGroup(CableGroupBase):
 
     # --- the world's extras -------------------------------------------------------------------
     def set_mount_pose(self, position_m: tuple[float, float, float],
-                       quat_wxyz: tuple[float, float, float, float]) -> None:
-        """Place the mount (world frame, z up, ENU) for the next steps."""
+                       quat_wxyz: tuple[float, float, float, float],
+                       velocity_m_s: tuple[float, float, float] | None = None,
+                       at_s: float | None = None) -> None:
+        """Place the mount (world frame, z up, ENU) for the next steps. With its velocity and the
+        device-clock time `at_s` it was measured at, the next polls move it on along that velocity
+        (for up to MAX_EXTRAPOLATE_S) until the next pose."""
         self.world.set_mount_pose(position_m, quat_wxyz)
+        if velocity_m_s is None or at_s is None or not all(math.isfinite(v) for v in velocity_m_s):
+            self._mount_motion = None
+            return
+        self._mount_motion = (np.asarray(position_m, float), np.asarray(velocity_m_s, float),
+                              tuple(quat_wxyz), float(at_s))
+
+    def _move_mount(self, now_s: float) -> None:
+        if self._mount_motion is None:
+            return
+        position, velocity, quat, at_s = self._mount_motion
+        dt = min(max(0.0, now_s - at_s), MAX_EXTRAPOLATE_S)
+        self.world.set_mount_pose(tuple(position + velocity * dt), quat)
 
     def add_object(self, spec: dict[str, Any]) -> str:
-        """Add an object to the scene (see spirob_fleet.sim.objects); returns its name."""
+        """Add an object to the scene (see spirob_fleet.sim.objects); returns its name. An object of
+        the same name already there is replaced (a mission run again places its scene afresh)."""
+        name = spec.get("name") if isinstance(spec, dict) else None
+        if isinstance(name, str) and name in self.world.object_names():
+            self.world.remove_object(name)
         return self.world.add_object(spec)
 
     def remove_object(self, name: str) -> None:

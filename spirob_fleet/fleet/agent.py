@@ -5,9 +5,17 @@ commands on `…/cmd` (answered with an ack or a typed error, see `fleet/ops.py`
 `…/event` (see `fleet/events.py`), holds a liveliness token on `…/alive`, runs the driving client's
 watchdog and obeys the fleet's emergency stop (any put on `spirob/<fleet>/estop`, JSON
 `{"reason": str, "wall_s": float}`: safe state, inactive, reported as fault until a `reset`). A pose
-mount also publishes `…/pose` (`{"frame": "enu", "position_m", "quat_wxyz", "stamp_s"}`); a device
-with a `mount` whose backend has `set_mount_pose` follows that mount's `…/pose`. The backend is
-touched under one lock: by the telemetry loop and by the command callbacks.
+mount also publishes `…/pose` (`{"frame": "enu", "position_m", "quat_wxyz", "stamp_s"}`, optional
+`velocity_m_s`); a device with a `mount` whose backend has `set_mount_pose` follows that mount's
+`…/pose` (the latest pose is handed to the backend at the next tick). The backend is touched under
+one lock: by the telemetry loop and by the command callbacks.
+
+A simulation slower than real time (a backend with `max_slice_s`, see backends/sim.py) is stepped
+in slices of at most SIM_SLICE_S, the lock released between them: it lags behind the device clock
+and catches up later, and meanwhile commands are served and telemetry keeps flowing (stamped with
+the simulation's clock). Its lag is reported with `sim_lag` / `sim_caught_up` events and in the
+`keepalive` and `state` replies. The watchdog judges the client's silence only over the time the
+agent could hear it: time its own tick held the lock, or its loop was not scheduled, is excused.
 """
 
 from __future__ import annotations
@@ -38,6 +46,16 @@ COMMAND_YIELD_S = 0.02
 """A slow backend (a loaded simulation) pauses its loop this long at most to let a command in."""
 SLEEP_SPIN_S = 0.004
 """Below this, wait with time.sleep (precise); above it, with the stop event (responsive)."""
+SIM_SLICE_S = 0.01
+"""Simulated time a lagging simulation steps per tick, under the lock (10 motor ticks) …"""
+SIM_SLICE_BUDGET_S = 0.01
+"""… in at most this much wall time (beyond it the slice ends early, after at least one motor tick)."""
+LAG_REPORT_S = 0.25
+"""A `sim_lag` event when the simulation falls this far behind the device clock …"""
+LAG_CLEARED_S = 0.05
+"""… and `sim_caught_up` once it is back within this."""
+LATE_WAKE_S = 0.02
+"""The loop waking this much later than it asked for counts as the agent not being scheduled."""
 
 
 class DeviceAgent:
@@ -88,6 +106,14 @@ class DeviceAgent:
         self._ops = OpHandler(self)
         self._event_pub: Any = None
         self._waiting = 0
+        self._mount_pose: tuple[Any, Any, Any, float] | None = None  # latest, applied at the next tick
+        self._lagging = False
+        self.max_lag_s = 0.0
+        self.excused_s = 0.0
+        """Time the watchdog did not count as the client's silence (the agent's own stalls)."""
+        if hasattr(backend, "max_slice_s"):
+            backend.max_slice_s = SIM_SLICE_S
+            backend.slice_budget_s = SIM_SLICE_BUDGET_S
 
     # --- lifecycle of the agent itself ---------------------------------------------------------------
     def start(self) -> DeviceAgent:
@@ -194,11 +220,28 @@ class DeviceAgent:
             elif delay < -10 * period:
                 self.overruns += 1
                 next_t = self._clock()
+            if delay > 0:
+                late = self._clock() - next_t
+                if late > LATE_WAKE_S:  # the process was not scheduled: nor were its Zenoh callbacks
+                    self._excuse(late)
+
+    def _excuse(self, duration_s: float) -> None:
+        """The agent could not hear its client for `duration_s`: that is not the client's silence."""
+        with self._lock:
+            self.watchdog.excuse(duration_s, self.now_s())
+            self.excused_s += duration_s
 
     def _tick(self) -> None:
         events: list[Event] = []
         with self._lock:
             now = self.now_s()
+            pose, self._mount_pose = self._mount_pose, None
+            if pose is not None:
+                position, quat, velocity, at_s = pose
+                if velocity is None:
+                    self.backend.set_mount_pose(position, quat)
+                else:
+                    self.backend.set_mount_pose(position, quat, velocity_m_s=velocity, at_s=at_s)
             if self.watchdog.expired(now):
                 self.backend.deactivate()
                 events.append(
@@ -210,11 +253,16 @@ class DeviceAgent:
                     )
                 )
             state = self._poll_locked()
+            held_s = self.now_s() - now
+            if held_s > LATE_WAKE_S:  # a slow slice: commands waited for it, not for the client
+                self.watchdog.excuse(held_s, self.now_s())
+                self.excused_s += held_s
             self.latest = state
             if self.detector is not None:
                 events += self.detector.update(state)
             else:
                 events += self._mount_events(state)
+            events += self._lag_events()
             seq = self.seq
             self.seq += 1
         wall = self._wall()
@@ -240,6 +288,26 @@ class DeviceAgent:
                 self._drop_recorder(exc)
         for event in events:
             self.publish_event(event)
+
+    def lag_s(self) -> float | None:
+        """How far the backend's simulation is behind the device clock (None: not a simulation)."""
+        lag = getattr(self.backend, "lag_s", None)
+        return None if lag is None else float(lag)
+
+    def _lag_events(self) -> list[Event]:
+        lag = self.lag_s()
+        if lag is None:
+            return []
+        self.max_lag_s = max(self.max_lag_s, lag)
+        if not self._lagging and lag > LAG_REPORT_S:
+            self._lagging = True
+            return [Event("sim_lag", f"simulation {lag:.2f} s behind real time; it catches up later",
+                          {"lag_s": lag})]
+        if self._lagging and lag < LAG_CLEARED_S:
+            self._lagging = False
+            return [Event("sim_caught_up", f"simulation back to real time (most {self.max_lag_s:.2f} s "
+                          "behind)", {"lag_s": lag, "max_lag_s": self.max_lag_s})]
+        return []
 
     _prev_mount: Any = None
 
@@ -331,9 +399,13 @@ class DeviceAgent:
     def _on_mount_pose(self, sample: Any) -> None:
         try:
             pose = codec.decode_json(sample.payload.to_bytes())
-            position, quat = pose["position_m"], pose["quat_wxyz"]
-        except (ValueError, KeyError) as exc:
+            position, quat = tuple(pose["position_m"]), tuple(pose["quat_wxyz"])
+            velocity = pose.get("velocity_m_s")
+            velocity = tuple(float(v) for v in velocity) if velocity is not None else None
+            if len(position) != 3 or len(quat) != 4 or (velocity is not None and len(velocity) != 3):
+                raise ValueError(f"position {position}, quat {quat}, velocity {velocity}")
+        except (ValueError, KeyError, TypeError) as exc:
             log.warning("agent %s: bad pose from %s: %r", self.name, self.config.mount, exc)
             return
-        with self._lock:
-            self.backend.set_mount_pose(tuple(position), tuple(quat))
+        # no lock here: a slow tick must not hold up Zenoh's delivery of commands behind this sample
+        self._mount_pose = (position, quat, velocity, self.now_s())

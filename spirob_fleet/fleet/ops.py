@@ -198,7 +198,7 @@ class OpHandler:
     def _keepalive(self, req: dict, events: list[Event]) -> dict:
         agent = self.agent
         agent.watchdog.feed(agent.now_s())
-        return {"armed": agent.watchdog.armed}
+        return {"armed": agent.watchdog.armed, "sim_lag_s": agent.lag_s()}
 
     def _contact_threshold(self, req: dict, events: list[Event]) -> dict:
         agent = self.agent
@@ -243,7 +243,12 @@ class OpHandler:
 
     def _state(self, req: dict, events: list[Event]) -> dict:
         state = self.agent.latest
-        return codec.state_to_dict(state) if self.agent.is_group else state.to_dict()
+        out = codec.state_to_dict(state) if self.agent.is_group else state.to_dict()
+        lag = self.agent.lag_s()
+        if lag is not None:
+            out["sim_lag_s"] = lag
+            out["sim_skipped_s"] = float(getattr(self.agent.backend, "skipped_s", 0.0))
+        return out
 
     # --- recording and scene -----------------------------------------------------------------------
     def _record(self, req: dict, events: list[Event]) -> dict:

@@ -40,3 +40,9 @@ class Watchdog:
     def silent_s(self, now_s: float) -> float:
         """How long since the last feed."""
         return now_s - self._last_s
+
+    def excuse(self, duration_s: float, now_s: float) -> None:
+        """The device could not hear its client for `duration_s` (its own stall): do not count it as
+        silence. The deadline moves on by that much, never past a full timeout from `now_s`."""
+        if duration_s > 0:
+            self._last_s = min(self._last_s + duration_s, now_s)
