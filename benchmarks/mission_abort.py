@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(ROOT))
 
-from fleet_latency import free_port, percentile  # noqa: E402
+from fleet_latency import free_port, percentile, stop  # noqa: E402
 
 from spirob_fleet.fleet.client import FleetClient  # noqa: E402
 from spirob_fleet.fleet.network import FleetNetwork, ZenohMode, open_session  # noqa: E402
@@ -55,18 +55,6 @@ def _agent(endpoint: str, name: str, backend: str) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "spirob_fleet.cli", "agent", str(DEVICES / f"{name}.yaml"),
            "--backend", backend, "--connect", endpoint]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-
-def _stop(procs: list[subprocess.Popen]) -> None:
-    for p in procs:
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-    for p in procs:
-        try:
-            p.wait(10)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
 
 
 def _is_held(client: FleetClient) -> bool:
@@ -98,10 +86,13 @@ def one_trial(runs_dir: Path) -> dict[str, Any]:
             while not _is_held(client) and time.monotonic() < deadline:
                 time.sleep(SAFE_POLL_S)
             held_at = time.monotonic() if _is_held(client) else None
-            saved = json.loads(result.result_file.read_text())
+            saved = json.loads(result.result_file.read_text()) if result.result_file else {}
     finally:
-        _stop(list(procs.values()))
+        stop(list(procs.values()))
         router.close()
+    if not killed_at:  # the mission ended before its wait step: say why instead of timing nothing
+        return {"outcome": result.outcome, "reason": result.reason, "lost_devices": None, "made_safe": None,
+                "kill_to_end_s": None, "kill_to_safe_seen_s": None}
     return {
         "outcome": result.outcome,
         "lost_devices": saved.get("lost_devices"),
@@ -128,11 +119,14 @@ def main() -> int:
         for i in range(args.trials):
             trial = one_trial(Path(tmp))
             trials.append(trial)
-            ended_ms = trial["kill_to_end_s"] * 1e3
-            print(f"  … trial {i + 1}/{args.trials}: {trial['outcome']}, ended {ended_ms:.0f} ms after kill",
-                  file=sys.stderr, flush=True)
+            if trial["kill_to_end_s"] is None:
+                said = f"ended before the kill: {trial['reason']}"
+            else:
+                said = f"ended {trial['kill_to_end_s'] * 1e3:.0f} ms after the kill"
+            print(f"  … trial {i + 1}/{args.trials}: {trial['outcome']}, {said}", file=sys.stderr, flush=True)
     clean = [t for t in trials if t["outcome"] == "aborted" and t["lost_devices"] == ["rigid_arm"]
              and t["made_safe"] == ["planar_arm"]]
+    ended = [t["kill_to_end_s"] for t in trials if t["kill_to_end_s"] is not None]
     safe_seen = [t["kill_to_safe_seen_s"] for t in trials if t["kill_to_safe_seen_s"] is not None]
     results = {
         "benchmark": "mission_abort",
@@ -140,10 +134,11 @@ def main() -> int:
                     "load_avg_at_end": os.getloadavg()},
         "trials": len(trials),
         "clean_aborts": len(clean),
-        "kill_to_mission_end": _summary([t["kill_to_end_s"] for t in trials]),
+        "killed_mid_mission": len(ended),
+        "kill_to_mission_end": _summary(ended) if ended else None,
         "kill_to_safe_state_seen": _summary(safe_seen) if safe_seen else None,
         "goal_s": 1.0,
-        "goal_met_all_trials": all(t["kill_to_end_s"] < 1.0 for t in trials),
+        "goal_met_all_trials": bool(ended) and len(ended) == len(trials) and max(ended) < 1.0,
         "per_trial": trials,
     }
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
