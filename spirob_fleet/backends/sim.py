@@ -5,9 +5,10 @@ spirob_fleet.sim.scenes), its motors (GM6020 / M2006 models with their firmware 
 sensors, and returns a `SimCableGroup`. `poll(now_s)` steps the physics in 1 ms ticks until the
 simulated clock reaches `now_s` (the first poll fixes the device clock's epoch). With `max_slice_s`
 set (the fleet agent sets it), a poll steps at most that much simulated time: a simulation slower
-than real time then lags behind the device clock (`lag_s`, up to MAX_CATCH_UP_S, beyond which the
+than real time then lags behind the device clock (`lag_s`, up to `max_lag_s`, beyond which the
 clock skips ahead, counted in `skipped_s`) and catches up over the next polls, while whoever polls
-it (the agent) stays free to serve commands between the slices.
+it (the agent) stays free to serve commands between the slices. Mount poses stamped with the device
+time they were taken at are replayed when the simulation's clock gets there.
 
 Cable units: length is the paid-out length from the spool's zero (0 at start, negative pulled in),
 speed positive pays out, tension ≈ motor torque / spool radius, motor_current_a is the driver's
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -44,7 +46,8 @@ from spirob_fleet.sim.sensors import MotorSensors
 from spirob_fleet.sim.world import MOTOR_TICK_S, World
 
 MAX_CATCH_UP_S = 5.0
-"""The simulation lags the device clock by at most this much; beyond it the device clock skips ahead."""
+"""The default `max_lag_s`: the simulation lags the device clock by at most this much; beyond it the
+device clock skips ahead (a skip is a jump in a replayed mount path)."""
 MAX_EXTRAPOLATE_S = 0.1
 """A mount pose with a velocity moves the mount on along it for at most this long (device clock) until
 the next pose arrives: the arm sees the drone's motion, not its 30 Hz pose updates as jumps."""
@@ -95,11 +98,15 @@ class SimCableGroup(CableGroupBase):
         """Simulated time one poll steps at most (None: all the way to the device clock) …"""
         self.slice_budget_s: float | None = None
         """… and the wall time it may take for it (None: no limit; at least one motor tick is stepped)."""
+        self.max_lag_s = MAX_CATCH_UP_S
+        """The simulation lags the device clock by at most this much; beyond it the clock skips ahead."""
         self.lag_s = 0.0
         """How far the simulated clock was behind the device clock after the last poll (s)."""
         self.skipped_s = 0.0
-        """Device-clock time never simulated because the simulation was more than MAX_CATCH_UP_S behind."""
+        """Device-clock time never simulated because the simulation was more than max_lag_s behind."""
         self._mount_motion: tuple[np.ndarray, np.ndarray, tuple[float, ...], float] | None = None
+        self._pose_queue: deque[tuple[float, tuple, tuple, tuple | None]] = deque()
+        """Mount poses waiting for the simulation's clock to reach the device time they were taken at."""
         self.rng = np.random.default_rng(options.seed)
         self._radius = [c.spool_radius_m for c in config.cables]
         if config.read_only:
@@ -138,19 +145,33 @@ class SimCableGroup(CableGroupBase):
         if self._epoch_s is None:
             self._epoch_s = now_s - self.world.time_s
         behind = now_s - self._epoch_s - self.world.time_s
-        if behind > MAX_CATCH_UP_S:
-            self._epoch_s += behind - MAX_CATCH_UP_S
-            self.skipped_s += behind - MAX_CATCH_UP_S
-        target = now_s - self._epoch_s
+        if behind > self.max_lag_s:
+            self._epoch_s += behind - self.max_lag_s
+            self.skipped_s += behind - self.max_lag_s
+        epoch = self._epoch_s
+        target = now_s - epoch
         if self.max_slice_s is not None:
             target = min(target, self.world.time_s + self.max_slice_s)
-        self._move_mount(now_s)
-        if self.slice_budget_s is None:
-            self.world.step_until(target)
-        else:  # tick by tick, until the target or the wall-time budget
-            deadline = time.perf_counter() + self.slice_budget_s
-            while self.world.time_s + MOTOR_TICK_S / 2 <= target and time.perf_counter() < deadline:
+        deadline = None if self.slice_budget_s is None else time.perf_counter() + self.slice_budget_s
+        half_tick = MOTOR_TICK_S / 2
+        while True:  # in chunks that end where the next queued mount pose is due
+            sim_now = epoch + self.world.time_s
+            while self._pose_queue and self._pose_queue[0][0] <= sim_now + half_tick:
+                self._take_pose(*self._pose_queue.popleft())
+            self._move_mount(sim_now)
+            end = target if not self._pose_queue else min(target, self._pose_queue[0][0] - epoch)
+            if self.world.time_s + half_tick > target:
+                break
+            ticks = max(1, int((end - self.world.time_s) / MOTOR_TICK_S + 1e-6))
+            if deadline is None:
+                self.world.step(ticks)
+                continue
+            for _ in range(ticks):  # tick by tick, within the wall-time budget
                 self.world.step(1)
+                if time.perf_counter() > deadline:
+                    break
+            if time.perf_counter() > deadline:
+                break
         self.lag_s = max(0.0, now_s - self._epoch_s - self.world.time_s)
         unstable = self.world.instability()
         if unstable is not None and self._fault is None:
@@ -181,9 +202,20 @@ class SimCableGroup(CableGroupBase):
                        quat_wxyz: tuple[float, float, float, float],
                        velocity_m_s: tuple[float, float, float] | None = None,
                        at_s: float | None = None) -> None:
-        """Place the mount (world frame, z up, ENU) for the next steps. With its velocity and the
-        device-clock time `at_s` it was measured at, the next polls move it on along that velocity
-        (for up to MAX_EXTRAPOLATE_S) until the next pose."""
+        """Place the mount (world frame, z up, ENU). Without `at_s`: now, for the next steps. With the
+        device-clock time `at_s` the pose was measured at: when the simulation's clock gets there (a
+        lagging simulation replays its mount's path on its own clock, so the arm feels the drone's
+        motion as it was, only later), and with its velocity the mount moves on along it (for up to
+        MAX_EXTRAPOLATE_S) until the next pose."""
+        if at_s is None:
+            self._pose_queue.clear()
+            self._take_pose(None, position_m, quat_wxyz, None)
+            return
+        self._pose_queue.append((float(at_s), tuple(position_m), tuple(quat_wxyz),
+                                 None if velocity_m_s is None else tuple(velocity_m_s)))
+
+    def _take_pose(self, at_s: float | None, position_m: Sequence[float], quat_wxyz: Sequence[float],
+                   velocity_m_s: Sequence[float] | None) -> None:
         self.world.set_mount_pose(position_m, quat_wxyz)
         if velocity_m_s is None or at_s is None or not all(math.isfinite(v) for v in velocity_m_s):
             self._mount_motion = None
@@ -191,11 +223,11 @@ class SimCableGroup(CableGroupBase):
         self._mount_motion = (np.asarray(position_m, float), np.asarray(velocity_m_s, float),
                               tuple(quat_wxyz), float(at_s))
 
-    def _move_mount(self, now_s: float) -> None:
+    def _move_mount(self, sim_now_s: float) -> None:
         if self._mount_motion is None:
             return
         position, velocity, quat, at_s = self._mount_motion
-        dt = min(max(0.0, now_s - at_s), MAX_EXTRAPOLATE_S)
+        dt = min(max(0.0, sim_now_s - at_s), MAX_EXTRAPOLATE_S)
         self.world.set_mount_pose(tuple(position + velocity * dt), quat)
 
     def add_object(self, spec: dict[str, Any]) -> str:

@@ -7,7 +7,8 @@ watchdog and obeys the fleet's emergency stop (any put on `spirob/<fleet>/estop`
 `{"reason": str, "wall_s": float}`: safe state, inactive, reported as fault until a `reset`). A pose
 mount also publishes `…/pose` (`{"frame": "enu", "position_m", "quat_wxyz", "stamp_s"}`, optional
 `velocity_m_s`); a device with a `mount` whose backend has `set_mount_pose` follows that mount's
-`…/pose` (the latest pose is handed to the backend at the next tick). The backend is touched under
+`…/pose` (poses are handed to the backend at the next tick; a lagging simulation replays them on its
+own clock). The backend is touched under
 one lock: by the telemetry loop and by the command callbacks.
 
 A simulation slower than real time (a backend with `max_slice_s`, see backends/sim.py) is stepped
@@ -20,6 +21,7 @@ agent could hear it: time its own tick held the lock, or its loop was not schedu
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import logging
 import threading
@@ -50,6 +52,9 @@ SIM_SLICE_S = 0.01
 """Simulated time a lagging simulation steps per tick, under the lock (10 motor ticks) …"""
 SIM_SLICE_BUDGET_S = 0.01
 """… in at most this much wall time (beyond it the slice ends early, after at least one motor tick)."""
+SIM_MAX_LAG_S = 120.0
+"""How far a lagging simulation may fall behind before its clock skips ahead: it replays its mount's
+path faithfully, later, and missions wait for it (see mission/strategies/lift_check.py)."""
 LAG_REPORT_S = 0.25
 """A `sim_lag` event when the simulation falls this far behind the device clock …"""
 LAG_CLEARED_S = 0.05
@@ -106,7 +111,8 @@ class DeviceAgent:
         self._ops = OpHandler(self)
         self._event_pub: Any = None
         self._waiting = 0
-        self._mount_pose: tuple[Any, Any, Any, float] | None = None  # latest, applied at the next tick
+        self._mount_poses: collections.deque[tuple[Any, Any, Any, float]] = collections.deque(maxlen=10000)
+        """Mount poses received (with the device time), handed to the backend at the next tick."""
         self._lagging = False
         self.max_lag_s = 0.0
         self.excused_s = 0.0
@@ -114,6 +120,7 @@ class DeviceAgent:
         if hasattr(backend, "max_slice_s"):
             backend.max_slice_s = SIM_SLICE_S
             backend.slice_budget_s = SIM_SLICE_BUDGET_S
+            backend.max_lag_s = SIM_MAX_LAG_S
 
     # --- lifecycle of the agent itself ---------------------------------------------------------------
     def start(self) -> DeviceAgent:
@@ -235,13 +242,7 @@ class DeviceAgent:
         events: list[Event] = []
         with self._lock:
             now = self.now_s()
-            pose, self._mount_pose = self._mount_pose, None
-            if pose is not None:
-                position, quat, velocity, at_s = pose
-                if velocity is None:
-                    self.backend.set_mount_pose(position, quat)
-                else:
-                    self.backend.set_mount_pose(position, quat, velocity_m_s=velocity, at_s=at_s)
+            self._hand_mount_poses()
             if self.watchdog.expired(now):
                 self.backend.deactivate()
                 events.append(
@@ -288,6 +289,21 @@ class DeviceAgent:
                 self._drop_recorder(exc)
         for event in events:
             self.publish_event(event)
+
+    def _hand_mount_poses(self) -> None:
+        """Give the backend the mount poses received since the last tick: all of them, stamped with
+        their device time, to a backend that replays them (a lagging simulation); else the latest."""
+        poses = self._mount_poses
+        if not poses:
+            return
+        if hasattr(self.backend, "max_slice_s"):
+            while poses:
+                position, quat, velocity, at_s = poses.popleft()
+                self.backend.set_mount_pose(position, quat, velocity_m_s=velocity, at_s=at_s)
+            return
+        position, quat, _, _ = poses[-1]
+        poses.clear()
+        self.backend.set_mount_pose(position, quat)
 
     def lag_s(self) -> float | None:
         """How far the backend's simulation is behind the device clock (None: not a simulation)."""
@@ -408,4 +424,4 @@ class DeviceAgent:
             log.warning("agent %s: bad pose from %s: %r", self.name, self.config.mount, exc)
             return
         # no lock here: a slow tick must not hold up Zenoh's delivery of commands behind this sample
-        self._mount_pose = (position, quat, velocity, self.now_s())
+        self._mount_poses.append((position, quat, velocity, self.now_s()))

@@ -19,8 +19,8 @@ from fleetproc import DEVICES
 
 from spirob_fleet.cable.models import Lifecycle
 
-SUBSTEPS = 20
-"""Physics steps per 1 ms motor tick: ~20x the drone arm's normal cost, far slower than real time."""
+SUBSTEPS = 10
+"""Physics steps per 1 ms motor tick: ~10x the drone arm's normal cost, slower than real time."""
 DRIVE_S = 4.0
 """How long the client drives the lagging device."""
 
@@ -88,11 +88,16 @@ def test_a_lagging_simulation_keeps_serving_and_its_watchdog_waits_for_the_clien
     assert acks >= 10
     assert stamps[-1] > stamps[0]
     assert "watchdog" not in kinds
-    # the mount followed the poses it was sent (from its start at z = 1.026 m up to 1.10 m)
-    base_z = fleet.command("drone_arm", "body_points")["value"][-1][2]
-    assert base_z > base_z0 + 0.05
-    # and a client that really falls silent is still caught
+    # a client that really falls silent is still caught
     fleet.set_cables("drone_arm", [{"cable": "c1", "mode": "position", "setpoint": 0.0}])
     event = fleet.wait_for_event("drone_arm", "watchdog", timeout_s=30, since=since)
     assert event["data"]["safe_action"] == "relax"
     fleet.wait_for_state("drone_arm", lambda s: s.lifecycle is Lifecycle.INACTIVE, timeout_s=30)
+    # the simulation replays the mount poses it was sent on its own clock: once it has reached the
+    # device time of the last one, the arm's base has gone up with them (from z = 1.026 m to 1.10 m)
+    reply = fleet.command("drone_arm", "state")
+    device_now_s = reply["stamp_s"] + reply["sim_lag_s"]
+    fleet.wait_for_state("drone_arm", lambda s: s.stamp_s >= device_now_s, timeout_s=300,
+                         what="the simulation at the time of the last pose")
+    base_z = fleet.command("drone_arm", "body_points")["value"][-1][2]
+    assert base_z > base_z0 + 0.05
