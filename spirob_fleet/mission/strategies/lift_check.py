@@ -1,16 +1,29 @@
-"""Lift evidence on drone steps: the scene objects' heights before and after each drone action.
+"""Lift evidence on drone steps: the scene objects' heights before, during and after each drone action.
 
 spec.py has no `check_lifted` step yet, so this reuses the `drone` step type: its behaviour is the
 DroneLink action of spirob_fleet.mission.drone_step, unchanged, plus measured values taken from the
 simulations of the mission's scene (nothing on hardware, where there is no ground truth):
 `objects_z_m` ({"device/object": [z at the start, z at the end]}), `objects_rise_m`, the drone's own
-`drone_rise_m` (from its telemetry), and `lifted` ({"device/object": bool}: the object rose with the
-drone, by at least LIFTED_FRACTION of a climb of at least MIN_CLIMB_M). A climb whose object stayed
-on the ground is thus recorded as such; making the mission fail on it needs a step of its own.
+`drone_rise_m` (from its telemetry), `lifted` ({"device/object": bool}: the object rose with the
+drone, by at least LIFTED_FRACTION of a climb of at least MIN_CLIMB_M), and `track`: samples every
+SAMPLE_S through the action of the drone's height (telemetry), each object's height and the arm's
+base height (its mount, in the simulation) with the simulation's own clock.
+
+Each drone step is a meeting point with the arm's simulation: a simulation slower than real time
+lags behind the device clock (it replays the drone's path later, see backends/sim.py), so the step
+starts once the simulation has caught up with the moment it was due (the arm is where the drone's
+telemetry says it is), and it ends once the simulation has reached the drone's arrival (plus
+SETTLE_S after a climb) — so a release after "lower the barrel" finds the barrel lowered in the
+simulation too, and a climb's end is measured after the climb. Each wait is at most SYNC_WALL_S.
+
+The step *fails* when an object the mission holds (a `whip_curl` that found its target held records
+it in `ctx.variables[HELD_KEY]`) did not rise with a climb while its arm still pulls a cable (an
+arm whose cables are all relaxed has let go, so a later climb is not judged).
 """
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 from spirob_fleet.errors import SpirobError
@@ -23,15 +36,20 @@ MIN_CLIMB_M = 0.2
 """A drone action counts as a climb (and `lifted` is judged) when the drone rose at least this much …"""
 LIFTED_FRACTION = 0.8
 """… and an object is lifted with it when it rose by at least this fraction of the drone's climb."""
+SAMPLE_S = 0.25
+"""Wall time between two samples of the track."""
+SETTLE_S = 0.3
+"""Simulated time the arm's simulation runs past the drone's arrival at the end of a climb."""
+SYNC_WALL_S = 150.0
+"""The longest wait for the arm's simulation to catch up (an agent lets it lag 120 s at most)."""
+HELD_KEY = "_held_objects"
+"""ctx.variables key: {"device/object": device} of the objects a whip_curl holds."""
 
 
 def object_heights(ctx: MissionContext) -> dict[str, float]:
     """World z (m) of every mission object in a simulated device, keyed "device/object"."""
     heights: dict[str, float] = {}
-    by_device: dict[str, list[tuple[str, str]]] = {}
-    for (device, name), actual in ctx.scene_names.items():
-        by_device.setdefault(device, []).append((name, actual))
-    for device, names in by_device.items():
+    for device, names in _by_device(ctx).items():
         try:
             if not ctx.fleet.is_simulated(device):
                 continue
@@ -44,6 +62,13 @@ def object_heights(ctx: MissionContext) -> dict[str, float]:
     return heights
 
 
+def _by_device(ctx: MissionContext) -> dict[str, list[tuple[str, str]]]:
+    by_device: dict[str, list[tuple[str, str]]] = {}
+    for (device, name), actual in ctx.scene_names.items():
+        by_device.setdefault(device, []).append((name, actual))
+    return by_device
+
+
 def _drone_up_m(ctx: MissionContext, device: str) -> float | None:
     link = ctx.drones.get(device)
     if link is None:
@@ -52,19 +77,145 @@ def _drone_up_m(ctx: MissionContext, device: str) -> float | None:
     return up if up == up else None  # NaN before the first position
 
 
+def _sim_sample(ctx: MissionContext, device: str) -> dict[str, Any]:
+    """The arm's base height and clock in its simulation (empty if it cannot tell)."""
+    out: dict[str, Any] = {}
+    try:
+        out["sim_s"] = round(float(ctx.fleet.state(device).stamp_s), 3)
+        points = _body_points(ctx, device)
+        if points is not None and len(points):
+            out["mount_z_m"] = round(float(points[-1][2]), 4)  # the arm's base unit, at its mount
+    except (SpirobError, AttributeError, IndexError, TypeError):
+        pass
+    return out
+
+
+def _body_points(ctx: MissionContext, device: str) -> Any:
+    """The arm's unit positions in its simulation (tip first), through whichever fleet runs it (the
+    FleetPort has no body_points: the live fleet's client or the local fleet's backend)."""
+    client = getattr(ctx.fleet, "client", None)
+    if client is not None:
+        return client.command(device, "body_points")["value"]
+    backend = getattr(ctx.fleet, "backends", {}).get(device)
+    return None if backend is None else backend.body_points()
+
+
+def _device_now_s(ctx: MissionContext, device: str) -> float | None:
+    """The device clock now, as the agent tells it (its simulation's stamp plus its lag); None when
+    the fleet has no lag to tell (in-process devices run on one simulated clock)."""
+    client = getattr(ctx.fleet, "client", None)
+    if client is None:
+        return None
+    try:
+        reply = client.command(device, "state")
+    except SpirobError:
+        return None
+    lag = reply.get("sim_lag_s")
+    return None if lag is None else float(reply["stamp_s"]) + float(lag)
+
+
+def _holds(ctx: MissionContext, device: str) -> bool:
+    """The arm still pulls at least one cable (it has not let go)."""
+    try:
+        modes = ctx.fleet.state(device).modes
+    except SpirobError:
+        return False
+    return any(getattr(m, "value", m) != "relaxed" for m in modes)
+
+
 class DroneLiftBehaviour(DroneBehaviour):
-    """The `drone` step's behaviour, plus the scene objects' heights at its start and end."""
+    """The `drone` step's behaviour, met by the arm's simulation at its start and end, plus the scene
+    objects' heights through it; fails a climb that left a held object behind."""
 
     def start(self, ctx: MissionContext) -> None:
+        self._ctx_started = False
+        self._devices = sorted({device for device, _ in ctx.scene_names})
+        self._sync = self._sync_targets(ctx, 0.0) if self._devices else {}
+        self._sync_until = time.monotonic() + SYNC_WALL_S
+        self._track: list[dict[str, Any]] = []
+        self._end_sync: dict[str, float] | None = None
+        self._waited_s = {"start": 0.0, "end": 0.0}
+        self._wait_from = time.monotonic()
+        if not self._sync:
+            self._begin(ctx)
+
+    def _begin(self, ctx: MissionContext) -> None:
+        self._waited_s["start"] = round(time.monotonic() - self._wait_from, 3)
         self._z0 = object_heights(ctx)
         self._up0 = _drone_up_m(ctx, self.step.device)
+        self._t0 = time.monotonic()
+        self._next_sample = self._t0
+        self._ctx_started = True
         super().start(ctx)
 
+    def _sync_targets(self, ctx: MissionContext, extra_s: float) -> dict[str, float]:
+        out = {}
+        for device in self._devices:
+            now = _device_now_s(ctx, device)
+            if now is not None:
+                out[device] = now + extra_s
+        return out
+
+    def _caught_up(self, ctx: MissionContext, targets: dict[str, float]) -> bool:
+        if time.monotonic() > self._sync_until:
+            return True
+        for device, target in targets.items():
+            try:
+                if float(ctx.fleet.state(device).stamp_s) < target:
+                    return False
+            except SpirobError:
+                continue
+        return True
+
+    def _sample(self, ctx: MissionContext) -> None:
+        now = time.monotonic()
+        if now < self._next_sample:
+            return
+        self._next_sample = now + SAMPLE_S
+        up = _drone_up_m(ctx, self.step.device)
+        sample: dict[str, Any] = {"t_s": round(now - self._t0, 3),
+                                  "drone_up_m": None if up is None else round(up, 4),
+                                  "objects_z_m": object_heights(ctx)}
+        for device in self._devices:
+            sample[device] = _sim_sample(ctx, device)
+        self._track.append(sample)
+
     def update(self, ctx: MissionContext) -> Status:
+        if not self._ctx_started:
+            if not self._caught_up(ctx, self._sync):
+                return Status.RUNNING
+            self._begin(ctx)
+        if self._z0:
+            self._sample(ctx)
         status = super().update(ctx)
-        if status is not Status.RUNNING and self._z0:
-            self.measured.update(lift_evidence(self._z0, object_heights(ctx), self._up0,
-                                               _drone_up_m(ctx, self.step.device)))
+        if status is Status.RUNNING or not self._devices:
+            return status
+        up1 = _drone_up_m(ctx, self.step.device)
+        climbed = self._up0 is not None and up1 is not None and up1 - self._up0 >= MIN_CLIMB_M
+        if status is Status.SUCCESS:
+            if self._end_sync is None:
+                self._end_sync = self._sync_targets(ctx, SETTLE_S if climbed else 0.0)
+                self._sync_until = time.monotonic() + SYNC_WALL_S
+                self._wait_from = time.monotonic()
+            if not self._caught_up(ctx, self._end_sync):
+                return Status.RUNNING
+            self._waited_s["end"] = round(time.monotonic() - self._wait_from, 3)
+        self.measured["sim_wait_s"] = self._waited_s
+        if not self._z0:
+            return status
+        self._next_sample = 0.0
+        self._sample(ctx)
+        evidence = lift_evidence(self._z0, object_heights(ctx), self._up0, up1)
+        evidence["track"] = self._track
+        self.measured.update(evidence)
+        if status is not Status.SUCCESS:
+            return status
+        dropped = [k for k, device in ctx.variables.get(HELD_KEY, {}).items()
+                   if evidence.get("lifted", {}).get(k) is False and _holds(ctx, device)]
+        if dropped:
+            rises = ", ".join(f"{k} rose {evidence['objects_rise_m'][k]:.3f} m" for k in dropped)
+            return self.fail(f"the drone climbed {evidence['drone_rise_m']:.3f} m but {rises} "
+                             "(not lifted: it is no longer in the arm)")
         return status
 
 

@@ -1,7 +1,9 @@
 """Whip and curl on a 3-cable arm (the paper's Figure 5D–E): a sawtooth whips, an open-loop curl grasps.
 
-Phases: *pull* — the whip cable's length is ramped in by `whip_pull_m` over `whip_time_s` (the
-sawtooth's rising edge, position setpoints every tick; the others relaxed), the arm curls towards
+Phases: *pull* — the whip cable's length is ramped from its zero (0 m paid out, the straight arm) to
+`-whip_pull_m` over `whip_time_s` (the sawtooth's rising edge, position setpoints every tick; the
+others relaxed: a pull from the current length would start from wherever a limp cable had drifted),
+the arm curls towards
 that cable; *release* — the whip cable is relaxed at once (the sawtooth's falling edge): the body's
 elasticity, inertia and gravity throw it out to the other side; *curl* — after `RELEASE_S`, the other
 cables are pulled with `curl_tension_n` for `curl_time_s` (open loop) and the arm curls up where the
@@ -9,6 +11,11 @@ whip has thrown it, around whatever it hit. Measured: the whip cable's pulled le
 and tension, each curl cable's tension and length at the end, and in simulation, with a target
 object, the contact force on it after the curl (held if > 0). The device reports no tip pose, so
 the tip speed is not measured here (tests and benchmarks take it from the simulation's body).
+
+The phases are timed on the device's clock (its telemetry's `stamp_s`), not the mission's: a
+simulation slower than real time lags behind the wall clock (the agent reports `sim_lag`), and the
+whip's 0.35 s swing must be 0.35 s of the arm's own time. Each phase's device and wall durations are
+measured (`phase_s`, `phase_wall_s`).
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError
 from spirob_fleet.mission.port import cable_index
+from spirob_fleet.mission.strategies.lift_check import HELD_KEY
 
 RELEASE_S = 0.35
 """Time from the release to the curl command: the whip's swing out (in simulation, 0.25 s curled the
@@ -27,6 +35,8 @@ HELD_CONTACT_N = 0.0
 HOLD_WINDOW_S = 0.3
 """… at the end of the curl and in at least HOLD_FRACTION of the ticks of its last HOLD_WINDOW_S."""
 HOLD_FRACTION = 0.8
+STALL_WALL_S = 20.0
+"""The whip fails if the device's clock has not covered a phase in this much wall time (no telemetry)."""
 
 
 class WhipCurlBehaviour(Behaviour):
@@ -50,8 +60,10 @@ class WhipCurlBehaviour(Behaviour):
         state = ctx.fleet.state(device)
         self.start_length_m = state.cables[self.whip].length_m
         self.phase = "pull"
-        self.phase_started_s = ctx.now_s()
+        self.phase_started_s = state.stamp_s
+        self.phase_wall_started_s = ctx.now_s()
         self.phase_s: dict[str, float] = {}
+        self.phase_wall_s: dict[str, float] = {}
         self.peak_speed_m_s = 0.0
         self.peak_tension_n = 0.0
         self.contacts: list[float] = []
@@ -60,15 +72,16 @@ class WhipCurlBehaviour(Behaviour):
         self._send_pull(ctx, 0.0)
 
     def _send_pull(self, ctx: MissionContext, t_s: float) -> None:
-        fraction = min(1.0, t_s / self.step.whip_time_s)
-        setpoint = self.start_length_m - self.step.whip_pull_m * fraction
+        fraction = min(1.0, max(0.0, t_s) / self.step.whip_time_s)
+        setpoint = -self.step.whip_pull_m * fraction
         ctx.fleet.set_cables(self.step.device, [{"cable": self.names[self.whip], "mode": "position",
                                                  "setpoint": setpoint}])
 
-    def _next(self, ctx: MissionContext, phase: str) -> None:
-        now = ctx.now_s()
-        self.phase_s[self.phase] = round(now - self.phase_started_s, 4)
-        self.phase, self.phase_started_s = phase, now
+    def _next(self, ctx: MissionContext, phase: str, stamp_s: float) -> None:
+        wall = ctx.now_s()
+        self.phase_s[self.phase] = round(stamp_s - self.phase_started_s, 4)
+        self.phase_wall_s[self.phase] = round(wall - self.phase_wall_started_s, 4)
+        self.phase, self.phase_started_s, self.phase_wall_started_s = phase, stamp_s, wall
 
     def resume(self, ctx: MissionContext) -> None:
         """After a pause: the whip is a dynamic move, so start it again from the pull."""
@@ -80,28 +93,32 @@ class WhipCurlBehaviour(Behaviour):
         whip = state.cables[self.whip]
         self.peak_speed_m_s = max(self.peak_speed_m_s, abs(whip.speed_m_s))
         self.peak_tension_n = max(self.peak_tension_n, whip.tension_n)
-        t = ctx.now_s() - self.phase_started_s
+        t = state.stamp_s - self.phase_started_s
+        if ctx.now_s() - self.phase_wall_started_s > STALL_WALL_S:
+            return self.fail(f"{step.device}'s clock covered {t:.2f} s of the {self.phase} phase in "
+                             f"{STALL_WALL_S:g} s (no telemetry?)")
         if self.phase == "pull":
             if t < step.whip_time_s:
                 self._send_pull(ctx, t)
                 return Status.RUNNING
-            self.measured["whip_pulled_m"] = round(self.start_length_m - whip.length_m, 5)
+            self.measured["whip_pulled_m"] = round(-whip.length_m, 5)
+            self.measured["whip_start_length_m"] = round(self.start_length_m, 5)
             release = {"cable": self.names[self.whip], "mode": "relaxed", "setpoint": 0.0}
             fleet.set_cables(step.device, [release])
-            self._next(ctx, "release")
+            self._next(ctx, "release", state.stamp_s)
             return Status.RUNNING
         if self.phase == "release":
             if t < RELEASE_S:
                 return Status.RUNNING
             fleet.set_cables(step.device, [{"cable": self.names[i], "mode": "force",
                                             "setpoint": step.curl_tension_n} for i in self.curl])
-            self._next(ctx, "curl")
+            self._next(ctx, "curl", state.stamp_s)
             return Status.RUNNING
         if t >= step.curl_time_s - HOLD_WINDOW_S:
             self._sample_contact(ctx)
         if t < step.curl_time_s:
             return Status.RUNNING
-        self._next(ctx, "done")
+        self._next(ctx, "done", state.stamp_s)
         return self._finish(ctx, state)
 
     def _target(self, ctx: MissionContext) -> str | None:
@@ -119,6 +136,7 @@ class WhipCurlBehaviour(Behaviour):
         step = self.step
         self.measured.update(
             phase_s=self.phase_s,
+            phase_wall_s=self.phase_wall_s,
             whip_peak_speed_m_s=round(self.peak_speed_m_s, 4),
             whip_peak_tension_n=round(self.peak_tension_n, 3),
             curl_tension_n={self.names[i]: round(state.cables[i].tension_n, 3) for i in self.curl},
@@ -136,6 +154,7 @@ class WhipCurlBehaviour(Behaviour):
             return self.fail(f"curled, but {step.target.object!r} is not held "
                              f"({force:.2f} N at the end, touching {100 * touching:.0f} % of the last "
                              f"{HOLD_WINDOW_S:g} s)")
+        ctx.variables.setdefault(HELD_KEY, {})[f"{step.device}/{step.target.object}"] = step.device
         return self.succeed(f"{step.target.object!r} held ({force:.2f} N contact)")
 
     def stop(self, ctx: MissionContext) -> None:
