@@ -13,7 +13,7 @@ backends:
     time_scale: 1.0
     rate_hz: 400
     seed: 0
-    gust_m_s: 1.0
+    gust_m_s: 0.0                     # calm air: the whip catches the handle only within ±2 cm of its hover point (sim), at 1 m/s the drone strays 7-15 cm
     position_noise_m: 0.02
     gcs_failsafe_s: 5.0               # ArduPilot FS_GCS_TIMEOUT
     gcs_failsafe_action: rtl

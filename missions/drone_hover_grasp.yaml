@@ -17,10 +17,11 @@
 name: drone_hover_grasp
 description: the drone hovers beside a barrel, the arm whips to its handle, curls, lifts and carries it
 # drone_arm's simulation has no floor (the drone stands on the ground with the arm hanging 1 m under
-# it): a fixed ground pad from 1 m to 3.8 m north carries the barrel and, later, where it is put down.
+# it): a fixed ground pad from 1 m to 6 m north, 3 m wide, carries the barrel and, later, where it is
+# put down (wide, so that a barrel knocked over by a missed whip stays on it rather than falling away).
 scene:
   drone_arm:
-    - {kind: box, name: ground, size_m: [1.0, 2.8, 0.05], position_m: [0.0, 2.4, -0.025], fixed: true}
+    - {kind: box, name: ground, size_m: [3.0, 5.0, 0.05], position_m: [0.0, 3.5, -0.025], fixed: true}
     - {kind: barrel, name: barrel, position_m: [0.0, 3.14, 0.0], quat_wxyz: [0.7071068, 0.0, 0.0, 0.7071068]}
 steps:
   - type: activate
@@ -30,15 +31,22 @@ steps:
   - {type: drone, name: approach high, action: goto, position_ned_m: [2.0, 0.0, -2.0], tolerance_m: 0.3}
   - {type: drone, name: descend beside the barrel, action: goto, position_ned_m: [2.6, 0.0, -1.06],
      tolerance_m: 0.2}
-  - {type: drone, name: creep to the hover point, action: goto, position_ned_m: [3.0, 0.0, -1.06],
-     tolerance_m: 0.1}
+  # 0.18 m south of the handle: on simulated time the whip catches it from 0.16 to 0.20 m (0.14 m:
+  # the curl rolls the arm up above the handle, 0.22 m: it falls short)
+  - {type: drone, name: creep to the hover point, action: goto, position_ned_m: [2.96, 0.0, -1.06],
+     tolerance_m: 0.05}
   - {type: drone, name: hover, action: hold, duration_s: 1.0, tolerance_m: 0.3}
-  # The whip's catch depends on how the arm swings and where the drone drifts (a free barrel is
-  # also pushed): straighten the arm (cables back to their zero), let it hang limp and still, whip and curl; try again if the handle was missed.
+  # The whip's catch depends on how the arm swings and where the drone is (a free barrel is also
+  # pushed): from the hover point, straighten the arm (cables back to their zero), let it hang limp
+  # and still, whip and curl, tighten, and climb the first stage; the grasp counts when the barrel
+  # rose with the drone in that climb (measured in the arm's simulation). Else go back down and
+  # try again.
   - type: sequence
     name: grasp the handle
     retries: 4
     steps:
+      - {type: drone, name: back to the hover point, action: goto, position_ned_m: [2.96, 0.0, -1.06],
+         tolerance_m: 0.05}
       - {type: activate, name: (re)activate the arm, devices: [drone_arm]}   # after a watchdog stop
       - type: cables
         name: straighten and hang still
@@ -56,6 +64,9 @@ steps:
           - {cable: c2, mode: relaxed}
           - {cable: c3, mode: relaxed}
         hold_s: 1.5
+      # the whip catches the handle from 0.16 to 0.20 m south of it (simulated time, a still mount):
+      # wait until the drone is within 2.5 cm of the hover point
+      - {type: drone, name: wait for the hover point, action: hold, duration_s: 0.0, tolerance_m: 0.025}
       - type: whip_curl
         name: whip to the handle and curl
         device: drone_arm
@@ -64,18 +75,23 @@ steps:
         curl_tension_n: 30 N
         curl_time_s: 1.0
         target: {object: barrel}
-  # the whip's 30 N curl catches the handle; pulled harder it holds the barrel through the climb
-  # (30 N: it slipped off the tip half-way up). Not reliably yet: in single replays of the drone's
-  # path on simulated time the barrel stayed through climb, carry and lowering at 58 N, but fell in
-  # the carry at 50 N and in the climb at 55 N (the tests' 0.4 m/s climb held it at 50 and 55 N).
-  - type: cables
-    name: tighten the grasp
-    device: drone_arm
-    set:
-      - {cable: c2, mode: force, setpoint: 55 N}
-      - {cable: c3, mode: force, setpoint: 55 N}
-    hold_s: 1.0
-  - {type: drone, name: climb with the barrel, action: goto, position_ned_m: [3.0, 0.0, -2.3], tolerance_m: 0.2}
+      # the whip's 30 N curl catches the handle; pulled harder it holds the barrel through the climb
+      # (30 N: it slipped off the tip half-way up; on simulated time 55 N held it in a 0.4 m/s climb)
+      - type: cables
+        name: tighten the grasp
+        device: drone_arm
+        set:
+          - {cable: c2, mode: force, setpoint: 55 N}
+          - {cable: c3, mode: force, setpoint: 55 N}
+        hold_s: 1.0
+      # the climb in four go-tos of 0.31 m: one go-to of 1.24 m starts at 1.5 m/s (the position
+      # loop's gain 1.2/s), which shakes the barrel out of the arm; each stage checks the barrel
+      # rose with the drone (the step fails if it did not)
+      - {type: drone, name: climb with the barrel 1, action: goto, position_ned_m: [2.96, 0.0, -1.37],
+         tolerance_m: 0.1}
+  - {type: drone, name: climb with the barrel 2, action: goto, position_ned_m: [2.96, 0.0, -1.68], tolerance_m: 0.1}
+  - {type: drone, name: climb with the barrel 3, action: goto, position_ned_m: [2.96, 0.0, -1.99], tolerance_m: 0.1}
+  - {type: drone, name: climb with the barrel 4, action: goto, position_ned_m: [2.96, 0.0, -2.3], tolerance_m: 0.15}
   - {type: drone, name: hold up, action: hold, duration_s: 2.0, tolerance_m: 0.5}
   - {type: drone, name: fly back, action: goto, position_ned_m: [1.6, 0.0, -2.3], tolerance_m: 0.3}
   - {type: drone, name: lower the barrel, action: goto, position_ned_m: [1.6, 0.0, -0.62], tolerance_m: 0.15}

@@ -111,9 +111,14 @@ def test_the_missions_whip_and_curl_grasp_the_barrel_and_it_rises_with_the_drone
     raw = _mission_steps()
     by_name = {s.get("name"): s for s in raw["steps"]}
     n, e, d = by_name["creep to the hover point"]["position_ned_m"]
-    climb_m = d - by_name["climb with the barrel"]["position_ned_m"][2]
-    arm_steps = [s for s in raw["steps"]
-                 if s["type"] in ("activate", "sequence") or s.get("name") == "tighten the grasp"]
+    climb_m = d - min(s["position_ned_m"][2] for name, s in by_name.items()
+                      if name and name.startswith("climb with the barrel"))
+    # the arm's steps: the first activate and the grasp sequence without its drone steps (the mount
+    # holds the hover point here), which ends with the tightening
+    grasp = next(s for s in raw["steps"] if s["type"] == "sequence")
+    grasp = {**grasp, "steps": [s for s in grasp["steps"] if s["type"] != "drone"]}
+    assert grasp["steps"][-1]["name"] == "tighten the grasp"
+    arm_steps = [raw["steps"][0], grasp]
     spec = MissionSpec.model_validate({**raw, "steps": arm_steps})
     world = DroneMountFleet((e, n, -d), climb_m)
     with world.fleet as fleet:
