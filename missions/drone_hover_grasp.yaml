@@ -37,16 +37,14 @@ steps:
      tolerance_m: 0.05}
   - {type: drone, name: hover, action: hold, duration_s: 1.0, tolerance_m: 0.3}
   # The whip's catch depends on how the arm swings and where the drone is (a free barrel is also
-  # pushed): from the hover point, straighten the arm (cables back to their zero), let it hang limp
-  # and still, whip and curl, tighten, and climb the first stage; the grasp counts when the barrel
+  # pushed): straighten the arm (cables back to their zero), let it hang limp and still, (go back
+  # to) the hover point, whip and curl, tighten, and climb the first stage; the grasp counts when the barrel
   # rose with the drone in that climb (measured in the arm's simulation). Else go back down and
   # try again.
   - type: sequence
     name: grasp the handle
     retries: 4
     steps:
-      - {type: drone, name: back to the hover point, action: goto, position_ned_m: [2.96, 0.0, -1.06],
-         tolerance_m: 0.05}
       - {type: activate, name: (re)activate the arm, devices: [drone_arm]}   # after a watchdog stop
       - type: cables
         name: straighten and hang still
@@ -64,6 +62,8 @@ steps:
           - {cable: c2, mode: relaxed}
           - {cable: c3, mode: relaxed}
         hold_s: 1.5
+      - {type: drone, name: back to the hover point, action: goto, position_ned_m: [2.96, 0.0, -1.06],
+         tolerance_m: 0.05}
       # the whip catches the handle from 0.16 to 0.20 m south of it (simulated time, a still mount):
       # wait until the drone is within 2.5 cm of the hover point
       - {type: drone, name: wait for the hover point, action: hold, duration_s: 0.0, tolerance_m: 0.025}

@@ -9,8 +9,11 @@ elasticity, inertia and gravity throw it out to the other side; *curl* — after
 cables are pulled with `curl_tension_n` for `curl_time_s` (open loop) and the arm curls up where the
 whip has thrown it, around whatever it hit. Measured: the whip cable's pulled length, its peak speed
 and tension, each curl cable's tension and length at the end, and in simulation, with a target
-object, the contact force on it after the curl (held if > 0). The device reports no tip pose, so
-the tip speed is not measured here (tests and benchmarks take it from the simulation's body).
+object, the contact force on it after the curl (held if > 0) and how far the curl lifted it
+(`target_rise_m`: a wrapped handle of a free object is pulled up towards the arm's base; an arm that
+only presses on it does not lift it — evidence only, a fixed object never rises). The device
+reports no tip pose, so the tip speed is not measured here (tests and benchmarks take it from the
+simulation's body).
 
 The phases are timed on the device's clock (its telemetry's `stamp_s`), not the mission's: a
 simulation slower than real time lags behind the wall clock (the agent reports `sim_lag`), and the
@@ -57,6 +60,7 @@ class WhipCurlBehaviour(Behaviour):
             raise MissionError(f"{device}: whip cable {step.whip_cable!r} and curl cables {step.curl_cables} "
                                "must be distinct", hint="e.g. whip_cable: 0, curl_cables: [1, 2]")
         self.names = names
+        self.target_z0 = self._target_z(ctx)
         state = ctx.fleet.state(device)
         self.start_length_m = state.cables[self.whip].length_m
         self.phase = "pull"
@@ -127,6 +131,13 @@ class WhipCurlBehaviour(Behaviour):
             return None
         return ctx.scene_name(self.step.device, target)
 
+    def _target_z(self, ctx: MissionContext) -> float | None:
+        target = self._target(ctx)
+        if target is None:
+            return None
+        poses = ctx.fleet.object_poses(self.step.device)
+        return float(poses[target][0][2]) if target in poses else None
+
     def _sample_contact(self, ctx: MissionContext) -> None:
         target = self._target(ctx)
         if target is not None:
@@ -148,12 +159,16 @@ class WhipCurlBehaviour(Behaviour):
             return self.succeed("whipped and curled (open loop)")
         force = ctx.fleet.contact_force_n(step.device, target)
         touching = sum(c > HELD_CONTACT_N for c in self.contacts) / max(1, len(self.contacts))
+        z1 = self._target_z(ctx)
+        rise = None if z1 is None or self.target_z0 is None else z1 - self.target_z0
         held = force > HELD_CONTACT_N and touching >= HOLD_FRACTION
-        self.measured.update(contact_force_n=round(force, 4), contact_fraction=round(touching, 3), held=held)
+        self.measured.update(contact_force_n=round(force, 4), contact_fraction=round(touching, 3), held=held,
+                             target_rise_m=None if rise is None else round(rise, 4))
         if not held:
+            lifted = "" if rise is None else f", lifted {rise:.3f} m"
             return self.fail(f"curled, but {step.target.object!r} is not held "
                              f"({force:.2f} N at the end, touching {100 * touching:.0f} % of the last "
-                             f"{HOLD_WINDOW_S:g} s)")
+                             f"{HOLD_WINDOW_S:g} s{lifted})")
         ctx.variables.setdefault(HELD_KEY, {})[f"{step.device}/{step.target.object}"] = step.device
         return self.succeed(f"{step.target.object!r} held ({force:.2f} N contact)")
 
