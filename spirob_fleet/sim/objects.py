@@ -68,7 +68,8 @@ class EggSpec(_Object):
 
 
 class TreeSpec(_Object):
-    """A trunk on a flat base disc, with `branches` capsule branches rising at 45° around it."""
+    """A trunk on a flat base disc, with `branches` capsule branches rising at `branch_elevation_deg`
+    above the horizontal (default 45°) around it, their roots spread over the upper 60 % of the trunk."""
 
     kind: Literal["tree"] = "tree"
     branches: Literal[2, 4, 8, 16] = 4
@@ -76,6 +77,7 @@ class TreeSpec(_Object):
     trunk_diameter_m: PositiveLength = 0.012
     branch_length_m: PositiveLength = 0.07
     branch_diameter_m: PositiveLength = 0.006
+    branch_elevation_deg: float = Field(45.0, ge=0.0, le=80.0)
     base_diameter_m: PositiveLength = 0.08
     base_height_m: PositiveLength = 0.006
 
@@ -201,8 +203,9 @@ def _geoms(obj: Any):
         for i in range(obj.branches):
             z = h * (0.35 + 0.6 * (i + 0.5) / obj.branches)
             az = i * math.pi * (3 - math.sqrt(5))  # golden angle: branches spread evenly around
-            d = lb / math.sqrt(2)
-            tip = [d * math.cos(az), d * math.sin(az), z + d]
+            el = math.radians(obj.branch_elevation_deg)
+            d, up = lb * math.cos(el), lb * math.sin(el)
+            tip = [d * math.cos(az), d * math.sin(az), z + up]
             yield g.mjGEOM_CAPSULE, [rb, 0, 0], {"fromto": [0, 0, z, *tip]}, math.pi * rb**2 * lb
     elif obj.kind == "pot":
         r, h, w = obj.diameter_m / 2, obj.height_m, obj.wall_m
