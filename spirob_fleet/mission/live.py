@@ -25,6 +25,10 @@ from spirob_fleet.mission.port import LiveFleet
 from spirob_fleet.mission.spec import MissionSpec
 
 DRONE_LOG_HZ = 10.0
+RTL_AFTER_FAILURE_S = 240.0
+"""A mission that did not succeed sends its armed drones home (RTL) and waits this long for them to
+land and disarm, so that the next run finds them on the ground (a drone left hovering refuses the
+next take-off)."""
 
 
 def drone_files(devices_dir: Path, names: list[str]) -> dict[str, Path]:
@@ -122,6 +126,8 @@ def run_mission_live(
         outcome = result.outcome
         return result
     finally:
+        if outcome != "success":
+            _send_home(links)
         if control is not None:
             control.close()
         _stop_recordings(client, recording)
@@ -131,6 +137,18 @@ def run_mission_live(
             link.close()
         mission_recorder.close()
         run.finish(outcome, time.time())
+
+
+def _send_home(links: dict[str, Any]) -> None:
+    """RTL every armed drone and wait for it to land (a failed mission must not leave one hovering)."""
+    for name, link in links.items():
+        try:
+            if not link.state().armed:
+                continue
+            print(f"note: {name} is still armed after the mission: returning to launch", file=sys.stderr)
+            link.rtl(timeout_s=RTL_AFTER_FAILURE_S)
+        except SpirobError as exc:
+            print(f"warning: {name} did not return to launch: {exc.message}", file=sys.stderr)
 
 
 def _session_of(client: Any) -> Any:
