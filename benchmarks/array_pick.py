@@ -9,6 +9,12 @@ Each trial places the object afresh at the pick spot with a seeded jitter (±JIT
 random turn about z), runs one pick cycle (approach, descend, curl, lift, hold check, release) and
 removes it. Trees stand on their base disc.
 
+The arms' circle grows with their number as in the paper ("a circle of larger diameter is needed to
+distribute the arms"): radius = max(MIN_RADIUS_M, arms × ARM_PITCH_M / 2π), 40 mm for six. Each
+object has its own grasp height (the mount's flange above the object's pose origin; a perception
+source would give the object's height): just above a tree's or pot's top, the curls forming round
+its crown or rim; for a ball the flange 88 mm above its top so that the arms' curls form round it.
+
 Run:  .venv/bin/python benchmarks/array_pick.py [--arms 3 4 5 6 7 8] [--objects tree4 ball …]
                                                [--trials 5] [--merge]
 Writes benchmarks/results/array_pick.json (with --merge, updates the arm counts it ran) and prints
@@ -41,34 +47,49 @@ from spirob_fleet.mission.spec import MissionSpec  # noqa: E402
 RESULT = ROOT / "benchmarks" / "results" / "array_pick.json"
 PICK_AT = (0.3, 0.0)
 JITTER_M = 0.01
+ARM_PITCH_M = 0.042
+"""Arc length per arm on the mount's circle: the 30 mm base and a 12 mm gap."""
+MIN_RADIUS_M = 0.03
 
+TREE = {"kind": "tree", "z": 0.0, "grasp_height_m": 0.21}
 OBJECTS: dict[str, dict[str, Any]] = {
-    "tree8": {"kind": "tree", "branches": 8, "z": 0.0},
-    "tree4": {"kind": "tree", "branches": 4, "z": 0.0},
-    "tree2": {"kind": "tree", "branches": 2, "z": 0.0},
-    "tree16": {"kind": "tree", "branches": 16, "z": 0.0},
-    "tennis_ball": {"kind": "sphere", "diameter_m": 0.065, "mass_kg": 0.058, "z": 0.0325},
-    "small_ball": {"kind": "sphere", "diameter_m": 0.04, "z": 0.02},
-    "pot": {"kind": "pot", "diameter_m": 0.16, "height_m": 0.12, "z": 0.0},
-    "box": {"kind": "box", "size_m": [0.05, 0.05, 0.05], "z": 0.025},
-    "bottle": {"kind": "cylinder", "diameter_m": 0.04, "height_m": 0.15, "z": 0.075},
-    "egg": {"kind": "egg", "z": 0.0285},
+    "tree8": {**TREE, "branches": 8},
+    "tree4": {**TREE, "branches": 4},
+    "tree2": {**TREE, "branches": 2},
+    "tree16": {**TREE, "branches": 16},
+    "tennis_ball": {"kind": "sphere", "diameter_m": 0.065, "mass_kg": 0.058, "z": 0.0325,
+                    "grasp_height_m": 0.12},
+    "pot": {"kind": "pot", "diameter_m": 0.16, "height_m": 0.12, "mass_kg": 0.05, "z": 0.0,
+            "grasp_height_m": 0.14},
+    "plush": {"kind": "egg", "diameter_m": 0.07, "length_m": 0.09, "mass_kg": 0.04, "z": 0.045,
+              "grasp_height_m": 0.13},
+    "box": {"kind": "box", "size_m": [0.05, 0.05, 0.05], "z": 0.025, "grasp_height_m": 0.11},
+    "bottle": {"kind": "cylinder", "diameter_m": 0.04, "height_m": 0.15, "z": 0.075, "grasp_height_m": 0.12},
+    "small_ball": {"kind": "sphere", "diameter_m": 0.04, "z": 0.02, "grasp_height_m": 0.11},
 }
-"""Ten objects like the paper's Table S2: trees of 2/4/8/16 branches, balls, pot, box, bottle, egg."""
+"""Ten objects like the paper's Table S2: trees of 2/4/8/16 branches (the TreeSpec defaults: 20 cm
+trunk, 7 cm branches at 45°, ~27 g), a tennis ball, a pot wider than the gripper, a plush toy (a soft
+egg shape, 40 g), box, bottle, small ball."""
 
 PICK = {
     "type": "array_pick", "gripper": "array_gripper", "mount": "rigid_arm",
-    "approach_height_m": 0.55, "grasp_height_m": 0.30, "lift_height_m": 0.55,
-    "curl_tension_n": 60.0, "release_tension_n": 20.0, "mount_speed_m_s": 0.25, "settle_s": 0.5,
+    "approach_height_m": 0.45, "lift_height_m": 0.45,
+    "curl_tension_n": 30.0, "release_tension_n": 20.0, "mount_speed_m_s": 0.25, "settle_s": 0.5,
     "timeout_s": 30.0, "on_failure": "skip",
 }
-"""The pick step of missions/array_pick_cycles.yaml."""
+"""The pick step of missions/array_pick_cycles.yaml (grasp_height_m per object, from OBJECTS)."""
+
+
+def circle_radius_m(arms: int) -> float:
+    """Radius of the arms' circle for `arms` arms (see the module's docstring)."""
+    return max(MIN_RADIUS_M, arms * ARM_PITCH_M / (2 * math.pi))
 
 
 def fleet_with_arms(arms: int) -> LocalFleet:
     """The gripper with `arms` arms and the rigid arm (its flange at the sim's arms-down orientation)."""
     gripper = load_device_file(ROOT / "devices" / "array_gripper.yaml")
-    sim = {**gripper.backends.get("sim", {}), "arms": arms}
+    sim = {**gripper.backends.get("sim", {}), "arms": arms,
+           "circle_radius_m": round(circle_radius_m(arms), 4)}
     gripper = gripper.model_copy(update={"backends": {**gripper.backends, "sim": sim}})
     arm = load_device_file(ROOT / "devices" / "rigid_arm.yaml")
     mount = {**arm.backends["mount_sim"], "home_quat_wxyz": [1.0, 0.0, 0.0, 0.0]}
@@ -80,6 +101,7 @@ def trial_steps(name: str, trial: int, rng: np.random.Generator) -> list[dict[st
     """Place the object (jittered), pick it, take it away."""
     spec = dict(OBJECTS[name])
     z = spec.pop("z")
+    grasp_height_m = spec.pop("grasp_height_m")
     dx, dy = rng.uniform(-JITTER_M, JITTER_M, 2)
     yaw = rng.uniform(0, 2 * math.pi)
     x, y = PICK_AT[0] + dx, PICK_AT[1] + dy
@@ -88,7 +110,7 @@ def trial_steps(name: str, trial: int, rng: np.random.Generator) -> list[dict[st
                 "quat_wxyz": [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]}]
     return [
         {"type": "scene", "device": "array_gripper", "add": add},
-        {**PICK, "name": f"pick {obj}", "object": obj},
+        {**PICK, "name": f"pick {obj}", "object": obj, "grasp_height_m": grasp_height_m},
         {"type": "scene", "device": "array_gripper", "remove": [a["name"] for a in add]},
     ]
 
@@ -142,7 +164,8 @@ def main() -> int:
                       f"({r['wall_s']:.0f} s wall for {r['sim_s']:.0f} s simulated)", flush=True)
                 total = sum(r["successes"] for r in row.values())
                 n = sum(r["trials"] for r in row.values())
-                table[str(arms)] = {"objects": row, "success_rate": total / max(1, n), "trials": n}
+                table[str(arms)] = {"objects": row, "success_rate": total / max(1, n), "trials": n,
+                                    "circle_radius_m": round(circle_radius_m(arms), 4)}
                 done = name == args.objects[-1] and arms == args.arms[-1]
                 out = write(args, table, complete=done)
     print_table(out["by_arms"])
@@ -154,11 +177,17 @@ def write(args: argparse.Namespace, table: dict[str, Any], complete: bool) -> di
     """Write the result file after every object (a run cut short keeps what it measured); with --merge,
     the arm counts already in the file (e.g. from a run in parallel) are kept unless run here."""
     old = json.loads(args.out.read_text()).get("by_arms", {}) if args.merge and args.out.exists() else {}
-    merged = {**old, **table}
+    merged = dict(old)
+    for arms, row in table.items():  # objects of an arm count run here replace theirs, others stay
+        objects = {**old.get(arms, {}).get("objects", {}), **row["objects"]}
+        n = sum(r["trials"] for r in objects.values())
+        ok = sum(r["successes"] for r in objects.values())
+        merged[arms] = {**row, "objects": objects, "trials": n, "success_rate": ok / max(1, n)}
     out = {
         "benchmark": "array_pick",
         "what": "array gripper pick cycles in MuJoCo through the mission engine (array_pick step)",
         "pick_step": PICK,
+        "objects": OBJECTS,
         "jitter_m": JITTER_M,
         "seed": args.seed,
         "complete_this_run": complete,

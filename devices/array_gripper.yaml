@@ -1,12 +1,14 @@
-# The 6-arm array gripper on the rigid arm: one motor pulls all outer cables (curl), one all inner
-# cables (uncurl); the max tension is shared by the six arms of a group.
+# The 6-arm array gripper on the rigid arm: one motor pulls all outer cables (curl, outwards: the
+# gripper opens), one all inner cables (uncurl, on inwards round the object: the grasp); the max
+# tension is shared by the six arms of a group. Arms on a 40 mm circle: six 30 mm bases with 12 mm
+# gaps (benchmarks/array_pick.py widens it for more arms, as the paper had to).
 name: array_gripper
 kind: cable_group
 description: 6-SpiRob array gripper, two M2006 motors (outer curls, inner uncurls)
 design: array_arm
 backend: sim
 backends:
-  sim: {}
+  sim: {circle_radius_m: 0.04}
   ideal: {}
   dji_can: {interface: socketcan, channel: can0, bitrate: 1000000}
 cables:

@@ -1,24 +1,25 @@
 # One pick cycle of the 6-arm array gripper on the rigid arm (the paper's Figure 6B), as the demo runs
-# it: approach above an 8-branch tree, descend around it, curl, lift, check the hold, release, go home.
+# it: approach above a tennis ball with the gripper open (outer group), descend, uncurl the arms round it
+# (inner group), lift, check the hold, release, go home.
 # missions/array_pick_cycles.yaml runs N cycles over several objects and reports rates per object.
 #   spirob-fleet mission run missions/array_pick_demo.yaml          # with `spirob-fleet up` running
 name: array_pick_demo
-description: one array-gripper pick cycle on an 8-branch tree
+description: one array-gripper pick cycle on a tennis ball
 scene:
   array_gripper:
-    - {kind: tree, name: tree8, branches: 8, position_m: [0.3, -0.25, 0.0]}
+    - {kind: sphere, name: ball, diameter_m: 0.065, mass_kg: 0.058, position_m: [0.3, -0.25, 0.0325]}
 steps:
   - type: activate
     devices: [array_gripper, rigid_arm]
   - type: array_pick
-    name: pick tree8
+    name: pick ball
     gripper: array_gripper
     mount: rigid_arm
-    object: tree8
-    approach_height_m: 0.55 m
-    grasp_height_m: 0.30 m
-    lift_height_m: 0.55 m
-    curl_tension_n: 60 N
+    object: ball
+    approach_height_m: 0.45 m
+    grasp_height_m: 0.12 m
+    lift_height_m: 0.27 m
+    curl_tension_n: 30 N
     release_tension_n: 20 N
     mount_speed_m_s: 0.25 m/s
     settle_s: 0.5 s
@@ -31,4 +32,4 @@ steps:
   - type: scene
     name: clear the table
     device: array_gripper
-    remove: [tree8]
+    remove: [ball]

@@ -1,18 +1,25 @@
 """Array pick cycle of the multi-SpiRob gripper on a rigid arm (the paper's Figure 6B).
 
-Phases, each timed: *approach* (the mount above the object, gripper open), *descend* (to
-`grasp_height_m` above the object), *curl* (the grasping group pulled in by `CURL_PULL_M`, its
-tension capped at `curl_tension_n`: the arms bend in around the object and entangle with it),
-*lift* (the mount up to `lift_height_m` above where the object was), *check* (after `settle_s`: the
-hold — the object rose with the gripper and the grasping cable is loaded), *carry* (to `carry_to_m`,
-if given), *release* (the grasping group relaxed, the opening group pulled with
-`release_tension_n`: the arms open and let go). The hold check decides the step: a failed check
-releases and fails.
+Phases, each timed: *approach* (the mount above the object, the gripper opened: the opening group
+pulled with `OPEN_TENSION_N`, which curls every arm outwards and up, out of the object's way),
+*descend* (to `grasp_height_m` above the object, still open), *curl* (the opening group relaxed and
+the grasping group pulled in to `CURL_PULL_M`, the setpoint ramped over `CURL_RAMP_S`; its tension
+capped at `curl_tension_n`, after which it is held at that tension: the arms unroll down round the
+object and curl in under and around it, entangling with it), *lift* (the mount up by at most
+`LIFT_M`, to `lift_height_m` above where the object was), *check* (after `settle_s`: the hold — the
+object rose with the gripper and the grasping cable is loaded), *carry* (to `carry_to_m`, if given),
+*release* (the grasping group relaxed, the opening group pulled with `release_tension_n`: the arms
+curl open and let go). The hold check decides the step: a failed check releases and fails.
 
-Cable groups. In the simulation (spirob_fleet.sim.scenes, gripper) cable 0 of each arm faces
-outwards and cables 1–2 inwards: pulling the *outer* group curls every arm outwards, away from the
-object, which opens the gripper; pulling the *inner* group bends the arms in, around the object.
-So here the inner group grasps and the outer group opens (`GRASP_GROUP`, `OPEN_GROUP`).
+Cable groups and the paper's names. In the simulation (spirob_fleet.sim.scenes, gripper) cable 0 of
+each arm faces outwards (the *outer* group, the paper's Group 1) and cables 1–2 inwards (the *inner*
+group, Group 2). A pulled cable shortens its own side, so pulling the outer group curls each arm
+outwards and up ("pulling the outer cables causes all the robots to curl up", Figure 6A) — the open
+gripper, wider than its circle, that goes over an object; pulling the inner group uncurls them and
+bends them on inwards, past straight, round the object ("pulling the inner cables causes the robots
+to uncurl"). So here the grasp is the inner pull (`GRASP_GROUP`) and the open the outer pull
+(`OPEN_GROUP`): the paper's naming, read with the cables where the sim has them. An outer pull cannot
+be the grasp with cables on the outside of the arms (it bends them away from the object).
 
 Heights are of the mount's flange above the object's reported position (its pose origin: the base
 of a tree or pot, the centre of a ball). The object's position comes from the scene (simulation) or
@@ -33,16 +40,28 @@ GRASP_GROUP = "inner"
 """The device cable that bends the arms in around the object (see the module's docstring)."""
 OPEN_GROUP = "outer"
 """The device cable that curls the arms outwards, opening the gripper."""
+OPEN_TENSION_N = 10.0
+"""Opening group's pull during approach and descent (spec field wanted): enough to curl the 6 arms
+outwards and up (tips ~4 cm below the flange, ~9 cm out from the axis in the sim)."""
 CURL_PULL_M = 0.03
 """The grasping cable is pulled to this far in from its zero (the straight arms at start; position mode),
 unless its tension reaches curl_tension_n first. Absolute, not from the current length: a relaxed
 cable pays out slack while the other group bends the arms, and a pull from there only takes it up."""
-CURL_TIME_S = 1.2
-"""Time the curl is given before lifting (the arms wrap and settle)."""
+CURL_RAMP_S = 1.0
+"""The grasping cable's setpoint goes from where it is to −CURL_PULL_M over this time (spec field
+wanted): a step would whip the arms round and knock light objects away."""
+CURL_START_MAX_M = 0.045
+"""The ramp starts where the grasping cable is, but no further out than this (inside the device's
+max_length_m, 0.05 m): with the arms curled open it has paid out ~6 cm."""
+CURL_TIME_S = 1.5
+"""Time the curl is given before lifting (the ramp, then the arms wrap and settle)."""
 LIFT_SPEED_M_S = 0.1
 """Mount speed while lifting (slower than the approach: the entangled object must follow)."""
+LIFT_M = 0.15
+"""The lift is at most this far above the mount's grasp height (spec field wanted): enough for the
+hold check, and each simulated second of a held object costs tens of seconds of CPU."""
 HOLD_RISE_FRACTION = 0.5
-"""Held: the object rose by at least this fraction of the mount's lift …"""
+"""Held: during the lift, the object rose by at least this fraction of the mount's rise …"""
 HOLD_MIN_TENSION_N = 2.0
 """… and the grasping cable still carries at least this tension."""
 RELEASE_TIME_S = 1.5
@@ -71,7 +90,7 @@ class ArrayPickBehaviour(Behaviour):
         self.targets = {
             "approach": (x, y, z + step.approach_height_m),
             "descend": (x, y, z + step.grasp_height_m),
-            "lift": (x, y, z + step.lift_height_m),
+            "lift": (x, y, z + min(step.lift_height_m, step.grasp_height_m + LIFT_M)),
         }
         if step.carry_to_m is not None:
             self.targets["carry"] = tuple(float(v) for v in step.carry_to_m)
@@ -79,7 +98,10 @@ class ArrayPickBehaviour(Behaviour):
         self.peak_grasp_tension_n = 0.0
         self.capped = False
         self.held: bool | None = None
+        self.curl_from_m = 0.0
         self._open_gripper(ctx)
+        ctx.fleet.set_cables(step.gripper, [{"cable": self.open, "mode": "force",
+                                             "setpoint": OPEN_TENSION_N}])
         self._enter(ctx, "approach")
 
     resume = start  # after a pause: start the cycle again from the approach (the object may have moved)
@@ -98,8 +120,9 @@ class ArrayPickBehaviour(Behaviour):
             speed = LIFT_SPEED_M_S if phase == "lift" else step.mount_speed_m_s
             fleet.move(step.mount, list(self.targets[phase]), min(speed, step.mount_speed_m_s))
         elif phase == "curl":
+            self.curl_from_m = min(CURL_START_MAX_M, fleet.state(step.gripper).cables[self.grasp_i].length_m)
             fleet.set_cables(step.gripper, [
-                {"cable": self.grasp, "mode": "position", "setpoint": -CURL_PULL_M},
+                {"cable": self.grasp, "mode": "position", "setpoint": self.curl_from_m},
                 {"cable": self.open, "mode": "relaxed", "setpoint": 0.0},
             ])
         elif phase == "release":
@@ -142,6 +165,11 @@ class ArrayPickBehaviour(Behaviour):
                 fleet.set_cables(step.gripper, [{"cable": self.grasp, "mode": "force",
                                                  "setpoint": step.curl_tension_n}])
                 self.capped = True
+            elif not self.capped:
+                ramp = min(1.0, t / CURL_RAMP_S)
+                setpoint = self.curl_from_m + (-CURL_PULL_M - self.curl_from_m) * ramp
+                fleet.set_cables(step.gripper, [{"cable": self.grasp, "mode": "position",
+                                                 "setpoint": setpoint}])
             if t < CURL_TIME_S:
                 return Status.RUNNING
             self.measured["curl_tension_n"] = round(grasp.tension_n, 3)
@@ -171,7 +199,9 @@ class ArrayPickBehaviour(Behaviour):
         obj = ctx.object_position(step.gripper, step.object)
         mount = fleet.state(step.mount).position_m
         mount_rise = mount[2] - self.mount_before_lift[2]
-        object_rise = obj[2] - self.object_start[2]
+        # the rise during the lift only: a curl that scoops the object up (or knocks it onto the arms) and
+        # leaves it there while the mount goes up is not a hold
+        object_rise = obj[2] - self.object_before_lift[2]
         loaded = tension_n >= HOLD_MIN_TENSION_N
         rose = object_rise >= HOLD_RISE_FRACTION * mount_rise
         self.held = loaded and rose
