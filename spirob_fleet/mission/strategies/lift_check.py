@@ -9,16 +9,20 @@ drone, by at least LIFTED_FRACTION of a climb of at least MIN_CLIMB_M), and `tra
 SAMPLE_S through the action of the drone's height (telemetry), each object's height and the arm's
 base height (its mount, in the simulation) with the simulation's own clock.
 
-Each drone step is a meeting point with the arm's simulation: a simulation slower than real time
-lags behind the device clock (it replays the drone's path later, see backends/sim.py), so the step
-starts once the simulation has caught up with the moment it was due (the arm is where the drone's
-telemetry says it is), and it ends once the simulation has reached the drone's arrival (plus
-SETTLE_S after a climb) — so a release after "lower the barrel" finds the barrel lowered in the
-simulation too, and a climb's end is measured after the climb. Each wait is at most SYNC_WALL_S.
+The arm's simulation may run slower than real time (a curled arm holding a barrel needs ~1.5 CPU-s
+per simulated second): it then lags the device clock and replays the drone's path later (see
+backends/sim.py). Waiting for it at every step does not converge (each wait adds lag the slower
+simulation must replay), so the steps wait only where the physics needs it: a `hold` (a hover to
+act from, e.g. before a whip) starts once the simulation has caught up with its start, and a descent
+ends once the simulation has reached the drone's arrival (so that a release after "lower the
+barrel" finds the barrel lowered there too). Each wait is at most SYNC_WALL_S.
 
-The step *fails* when an object the mission holds (a `whip_curl` that found its target held records
-it in `ctx.variables[HELD_KEY]`) did not rise with a climb while its arm still pulls a cable (an
-arm whose cables are all relaxed has let go, so a later climb is not judged).
+Whether a held object went up with the drone is judged on the simulation's own clock, with no
+waiting: a `whip_curl` that found its target held records it, with the arm's base (mount) height
+and the object's height in the simulation then, in `ctx.variables[HELD_KEY]`; at the end of every
+drone step, if the simulated mount has by then risen at least MIN_CLIMB_M above that reference,
+the object must have risen by at least LIFTED_FRACTION of it (`held_lift`), else the step *fails*
+(it is no longer in the arm). An arm whose cables are all relaxed has let go: not judged.
 """
 
 from __future__ import annotations
@@ -38,12 +42,11 @@ LIFTED_FRACTION = 0.8
 """… and an object is lifted with it when it rose by at least this fraction of the drone's climb."""
 SAMPLE_S = 0.25
 """Wall time between two samples of the track."""
-SETTLE_S = 0.3
-"""Simulated time the arm's simulation runs past the drone's arrival at the end of a climb."""
-SYNC_WALL_S = 150.0
-"""The longest wait for the arm's simulation to catch up (an agent lets it lag 120 s at most)."""
+SYNC_WALL_S = 60.0
+"""The longest wait for the arm's simulation to catch up."""
 HELD_KEY = "_held_objects"
-"""ctx.variables key: {"device/object": device} of the objects a whip_curl holds."""
+"""ctx.variables key: {"device/object": {"device", "mount_z_m", "object_z_m"}} of the objects a
+whip_curl holds, with the simulated heights when it found them held."""
 
 
 def object_heights(ctx: MissionContext) -> dict[str, float]:
@@ -130,7 +133,7 @@ class DroneLiftBehaviour(DroneBehaviour):
     def start(self, ctx: MissionContext) -> None:
         self._ctx_started = False
         self._devices = sorted({device for device, _ in ctx.scene_names})
-        self._sync = self._sync_targets(ctx, 0.0) if self._devices else {}
+        self._sync = self._sync_targets(ctx, 0.0) if self._devices and self.step.action == "hold" else {}
         self._sync_until = time.monotonic() + SYNC_WALL_S
         self._track: list[dict[str, Any]] = []
         self._end_sync: dict[str, float] | None = None
@@ -191,10 +194,10 @@ class DroneLiftBehaviour(DroneBehaviour):
         if status is Status.RUNNING or not self._devices:
             return status
         up1 = _drone_up_m(ctx, self.step.device)
-        climbed = self._up0 is not None and up1 is not None and up1 - self._up0 >= MIN_CLIMB_M
-        if status is Status.SUCCESS:
+        descended = self._up0 is not None and up1 is not None and self._up0 - up1 >= MIN_CLIMB_M
+        if status is Status.SUCCESS and descended:
             if self._end_sync is None:
-                self._end_sync = self._sync_targets(ctx, SETTLE_S if climbed else 0.0)
+                self._end_sync = self._sync_targets(ctx, 0.0)
                 self._sync_until = time.monotonic() + SYNC_WALL_S
                 self._wait_from = time.monotonic()
             if not self._caught_up(ctx, self._end_sync):
@@ -207,16 +210,45 @@ class DroneLiftBehaviour(DroneBehaviour):
         self._sample(ctx)
         evidence = lift_evidence(self._z0, object_heights(ctx), self._up0, up1)
         evidence["track"] = self._track
+        held = held_lift(ctx, self._track[-1])
+        if held:
+            evidence["held_lift"] = held
         self.measured.update(evidence)
         if status is not Status.SUCCESS:
             return status
-        dropped = [k for k, device in ctx.variables.get(HELD_KEY, {}).items()
-                   if evidence.get("lifted", {}).get(k) is False and _holds(ctx, device)]
+        dropped = [k for k, v in held.items() if v.get("lifted") is False]
         if dropped:
-            rises = ", ".join(f"{k} rose {evidence['objects_rise_m'][k]:.3f} m" for k in dropped)
-            return self.fail(f"the drone climbed {evidence['drone_rise_m']:.3f} m but {rises} "
-                             "(not lifted: it is no longer in the arm)")
+            text = ", ".join(f"{k} rose {held[k]['object_rise_m']:.3f} m" for k in dropped)
+            rise = held[dropped[0]]["mount_rise_m"]
+            return self.fail(f"the arm's base rose {rise:.3f} m in its simulation since the grasp but "
+                             f"{text} (not lifted: it is no longer in the arm)")
         return status
+
+
+def held_reference(ctx: MissionContext, device: str, name: str) -> None:
+    """Record that `device` holds the mission object `name`, with the simulated heights now."""
+    heights = object_heights(ctx)
+    sample = _sim_sample(ctx, device)
+    key = f"{device}/{name}"
+    ctx.variables.setdefault(HELD_KEY, {})[key] = {
+        "device": device, "mount_z_m": sample.get("mount_z_m"), "object_z_m": heights.get(key)}
+
+
+def held_lift(ctx: MissionContext, sample: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """For each held object whose arm still pulls: its rise and its arm's base rise in the simulation
+    since the grasp, and `lifted` once the base rose at least MIN_CLIMB_M (None before)."""
+    out: dict[str, dict[str, Any]] = {}
+    for key, ref in ctx.variables.get(HELD_KEY, {}).items():
+        device = ref["device"]
+        mount_z = sample.get(device, {}).get("mount_z_m")
+        object_z = sample.get("objects_z_m", {}).get(key)
+        if None in (mount_z, object_z, ref["mount_z_m"], ref["object_z_m"]) or not _holds(ctx, device):
+            continue
+        mount_rise, object_rise = mount_z - ref["mount_z_m"], object_z - ref["object_z_m"]
+        lifted = None if mount_rise < MIN_CLIMB_M else bool(object_rise >= LIFTED_FRACTION * mount_rise)
+        out[key] = {"mount_rise_m": round(mount_rise, 4), "object_rise_m": round(object_rise, 4),
+                    "sim_s": sample.get(device, {}).get("sim_s"), "lifted": lifted}
+    return out
 
 
 def lift_evidence(z0: dict[str, float], z1: dict[str, float], up0: float | None,

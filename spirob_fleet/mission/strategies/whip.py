@@ -27,7 +27,7 @@ from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError
 from spirob_fleet.mission.port import cable_index
-from spirob_fleet.mission.strategies.lift_check import HELD_KEY
+from spirob_fleet.mission.strategies.lift_check import held_reference
 
 RELEASE_S = 0.35
 """Time from the release to the curl command: the whip's swing out (in simulation, 0.25 s curled the
@@ -169,7 +169,7 @@ class WhipCurlBehaviour(Behaviour):
             return self.fail(f"curled, but {step.target.object!r} is not held "
                              f"({force:.2f} N at the end, touching {100 * touching:.0f} % of the last "
                              f"{HOLD_WINDOW_S:g} s{lifted})")
-        ctx.variables.setdefault(HELD_KEY, {})[f"{step.device}/{step.target.object}"] = step.device
+        held_reference(ctx, step.device, step.target.object)
         return self.succeed(f"{step.target.object!r} held ({force:.2f} N contact)")
 
     def stop(self, ctx: MissionContext) -> None:
