@@ -84,6 +84,10 @@ steps:
           - {cable: c2, mode: force, setpoint: 55 N}
           - {cable: c3, mode: force, setpoint: 55 N}
         hold_s: 1.0
+      # a hover starts once the arm's simulation has caught up (it runs slower than real time with
+      # the barrel in the arm, and the hold_s above is wall time): the tightened arm has had its
+      # time to curl the barrel up before the climb
+      - {type: drone, name: hold while the grasp tightens, action: hold, duration_s: 1.0, tolerance_m: 0.3}
       # the climb in four go-tos of 0.31 m: one go-to of 1.24 m starts at 1.5 m/s (the position
       # loop's gain 1.2/s), which shakes the barrel out of the arm; each stage checks the barrel
       # rose with the drone (the step fails if it did not)
