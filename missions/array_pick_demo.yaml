@@ -1,24 +1,24 @@
 # One pick cycle of the 6-arm array gripper on the rigid arm (the paper's Figure 6B), as the demo runs
-# it: approach above a tennis ball with the gripper open (outer group), descend, uncurl the arms round it
-# (inner group), lift, check the hold, release, go home.
+# it: approach above an 8-branch tree with the gripper open (outer group), descend, uncurl the arms round
+# its crown (inner group), lift, check the hold, release, go home.
 # missions/array_pick_cycles.yaml runs N cycles over several objects and reports rates per object.
 #   spirob-fleet mission run missions/array_pick_demo.yaml          # with `spirob-fleet up` running
 name: array_pick_demo
-description: one array-gripper pick cycle on a tennis ball
+description: one array-gripper pick cycle on an 8-branch tree
 scene:
   array_gripper:
-    - {kind: sphere, name: ball, diameter_m: 0.065, mass_kg: 0.058, position_m: [0.3, -0.25, 0.0325]}
+    - {kind: tree, name: tree8, branches: 8, position_m: [0.3, -0.25, 0.0]}
 steps:
   - type: activate
     devices: [array_gripper, rigid_arm]
   - type: array_pick
-    name: pick ball
+    name: pick tree8
     gripper: array_gripper
     mount: rigid_arm
-    object: ball
+    object: tree8
     approach_height_m: 0.45 m
-    grasp_height_m: 0.12 m
-    lift_height_m: 0.27 m
+    grasp_height_m: 0.21 m
+    lift_height_m: 0.36 m
     curl_tension_n: 30 N
     release_tension_n: 20 N
     mount_speed_m_s: 0.25 m/s
@@ -32,4 +32,4 @@ steps:
   - type: scene
     name: clear the table
     device: array_gripper
-    remove: [ball]
+    remove: [tree8]

@@ -33,7 +33,8 @@ def fleet() -> Iterator[LocalFleet]:
 
 def pick(**fields) -> dict:
     step = {"type": "array_pick", "gripper": "array_gripper", "mount": "rigid_arm", "object": "tree",
-            "approach_height_m": 0.45, "grasp_height_m": 0.29, "lift_height_m": 0.49, "settle_s": 0.5}
+            "approach_height_m": 0.45, "grasp_height_m": 0.21, "lift_height_m": 0.45, "settle_s": 0.5,
+            "curl_tension_n": 30.0}
     return {**step, **fields}
 
 
@@ -44,17 +45,17 @@ def run(fleet: LocalFleet, *steps: dict, scene: list[dict]) -> object:
 
 
 @pytest.mark.xfail(strict=False, reason=(
-    "physics: in the sim of 8ca8b33 (spools, PGS, trees on a base disc) the curl knocks the tree over "
-    "(its pose rises 40 mm: the base disc on its rim) and the lift leaves it; it held and lifted 0.27 m "
-    "in the sim of 93cce84. Passes again once the gripper can entangle a tree."))
+    "physics: the open → descend → uncurl-round → lift cycle holds this tree only partly here: it rose "
+    "54 mm for the mount's 150 mm (the check wants 75 mm); trees at the benchmark's jittered poses held "
+    "in some trials (benchmarks/results/array_pick.json). Passes once the arms close under the branches."))
 def test_pick_lifts_a_tree_and_releases_it(fleet: LocalFleet) -> None:
     tree = {"kind": "tree", "name": "tree", "branches": 8, "position_m": [0.3, 0.0, 0.0]}
-    result = run(fleet, pick(grasp_height_m=0.30, curl_tension_n=60.0), scene=[tree])
+    result = run(fleet, pick(), scene=[tree])
     assert result.outcome == "success", result.reason
     [record] = result.records("array_pick")
     m = record.measured
     assert m["held"] is True
-    assert m["object_lift_m"] > 0.1  # the mount rose 0.2 m and the tree with it
+    assert m["object_lift_m"] > 0.1  # the mount rose 0.15 m and the tree with it
     assert m["hold_tension_n"] > 2.0  # the grasping group is loaded
     assert m["contact_force_n"] > 0.0
     assert set(m["phase_s"]) == {"approach", "descend", "curl", "lift", "check", "release"}
@@ -67,7 +68,7 @@ def test_pick_lifts_a_tree_and_releases_it(fleet: LocalFleet) -> None:
 def test_a_pick_of_nothing_graspable_fails_the_hold_check() -> None:
     ball = {"kind": "sphere", "name": "tree", "diameter_m": 0.03, "position_m": [0.3, 0.0, 0.015]}
     with gripper_fleet(arms=1) as fleet:  # one arm: a quick simulation, and still nothing to hold
-        result = run(fleet, pick(grasp_height_m=0.3, on_failure="skip"), scene=[ball])
+        result = run(fleet, pick(grasp_height_m=0.12, on_failure="skip"), scene=[ball])
     [record] = result.records("array_pick")
     assert record.status == "failure"
     assert record.measured["held"] is False
