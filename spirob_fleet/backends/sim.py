@@ -214,6 +214,19 @@ class SimCableGroup(CableGroupBase):
         self._pose_queue.append((float(at_s), tuple(position_m), tuple(quat_wxyz),
                                  None if velocity_m_s is None else tuple(velocity_m_s)))
 
+    def catch_up(self) -> float:
+        """Drop the lag: skip the simulation's clock ahead to the device clock's last poll and put the
+        mount at its latest pose (a new mission starts from now, not from a backlog of old poses).
+        Returns the lag dropped (s), counted in `skipped_s`."""
+        dropped = self.lag_s
+        if self._epoch_s is not None and dropped > 0:
+            self._epoch_s += dropped
+            self.skipped_s += dropped
+        while self._pose_queue:
+            self._take_pose(*self._pose_queue.popleft())
+        self.lag_s = 0.0
+        return dropped
+
     def _take_pose(self, at_s: float | None, position_m: Sequence[float], quat_wxyz: Sequence[float],
                    velocity_m_s: Sequence[float] | None) -> None:
         self.world.set_mount_pose(position_m, quat_wxyz)

@@ -26,6 +26,7 @@ SCENE_OPS: dict[str, str] = {
     "object_poses": "object_poses",
     "body_points": "body_points",
     "contact_force": "contact_force_n",
+    "catch_up": "catch_up",
 }
 """Scene operations of simulated backends: op name → backend method (optional on a backend)."""
 
@@ -296,6 +297,8 @@ class OpHandler:
                 raise CommandError(f"{agent.name}: {op!r} needs an object 'name'", device=agent.name)
             out = method(name)
             return {"name": name} if op == "remove_object" else {"name": name, "force_n": out}
+        if op == "catch_up":
+            return {"dropped_lag_s": method()}
         return {"value": method()}
 
     def _need_group(self, op: str) -> None:

@@ -118,6 +118,7 @@ def run_mission_live(
             link.on_link_lost(
                 lambda lost, name=name: engine.abort(f"drone {name}: MAVLink link lost ({lost})")
             )
+        _catch_up(client, [d for d in spec.devices() if d not in links])
         recording = _start_recordings(
             client, [d for d in spec.devices() if d not in links], run.dir, recording_id
         )
@@ -137,6 +138,19 @@ def run_mission_live(
             link.close()
         mission_recorder.close()
         run.finish(outcome, time.time())
+
+
+def _catch_up(client: Any, devices: list[str]) -> None:
+    """A simulation still lagging from before (it replays its mount's path later) starts this
+    mission from now: its backlog is dropped (`catch_up`; devices without it are left alone)."""
+    for device in devices:
+        try:
+            dropped = client.command(device, "catch_up").get("dropped_lag_s", 0.0)
+        except SpirobError:
+            continue
+        if dropped and dropped > 0.5:
+            print(f"note: {device}'s simulation was {dropped:.1f} s behind; it starts from now",
+                  file=sys.stderr)
 
 
 def _send_home(links: dict[str, Any]) -> None:
