@@ -6,14 +6,18 @@
 # Frames: the scene is in drone_arm's simulation, in the world ENU frame of the drone's pose (x east,
 # y north, z up; the drone takes off at the origin); drone go-tos are local NED (north, east, down).
 # With yaw 0 the drone faces north, so the arm's whip (away from cable c1) goes north (+y): the
-# hover point is 0.14 m south of the handle and 0.65 m above it (the geometry of tests/mission/
+# hover point is 0.18 m south of the handle and 0.65 m above it (near the geometry of tests/mission/
 # test_whip.py's bar). The barrel's handle bar lies east-west, across the whip.
-# Status (Dec 2026, 2-core machine): the flight works live; the grasp works on simulated time
-# (tests/mission/test_drone_mission.py) but not yet live: the curled arm's simulation needs ~1.5
-# CPU-s per simulated second, so during the whip the drone_arm agent falls behind real time, its
-# telemetry stalls 0.5-2 s and its 0.5 s watchdog stops it.
+# Status (Dec 2026, loaded 2-core machine, `spirob-fleet up` + this file): the flight, the whip's
+# catch and the tightening work live (the whip caught the handle at the first attempt in 6 of 7 runs
+# once the vehicle sim flew in calm air with a cm-grade estimate; the curl lifted the barrel 0.09-
+# 0.15 m, the tightening 0.39-0.54 m), but the barrel then slips out of the arm in the climb (in
+# 6 of 6 runs; the simulated-time test's 0.4 m/s climb with a still mount holds it), and the mission
+# fails there, measured. With the barrel in the arm its simulation runs at ~0.2x real time here: the
+# drone_arm agent keeps serving, lags and replays the drone's path later (see backends/sim.py).
 # The grasp is measured, not assumed: whip_curl says whether the arm presses on the barrel after the
-# curl; the climb's lift check compares the barrel's height in the simulation with the drone's.
+# curl and how far it lifted it; every drone step after it compares the barrel's rise with the arm's
+# base's rise in the simulation since the grasp (held_lift), and fails when the barrel stayed behind.
 name: drone_hover_grasp
 description: the drone hovers beside a barrel, the arm whips to its handle, curls, lifts and carries it
 # drone_arm's simulation has no floor (the drone stands on the ground with the arm hanging 1 m under
