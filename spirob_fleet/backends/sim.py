@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from spirob_fleet.backends.mount_path import MountPath
 from spirob_fleet.cable import CableGroupBase, CableMode, CableReading
 from spirob_fleet.design import preset
 from spirob_fleet.device_config import DeviceConfig
@@ -48,9 +48,6 @@ from spirob_fleet.sim.world import MOTOR_TICK_S, World
 MAX_CATCH_UP_S = 5.0
 """The default `max_lag_s`: the simulation lags the device clock by at most this much; beyond it the
 device clock skips ahead (a skip is a jump in a replayed mount path)."""
-MAX_EXTRAPOLATE_S = 0.1
-"""A mount pose with a velocity moves the mount on along it for at most this long (device clock) until
-the next pose arrives: the arm sees the drone's motion, not its 30 Hz pose updates as jumps."""
 
 
 def create(config: DeviceConfig) -> SimCableGroup:
@@ -104,9 +101,8 @@ class SimCableGroup(CableGroupBase):
         """How far the simulated clock was behind the device clock after the last poll (s)."""
         self.skipped_s = 0.0
         """Device-clock time never simulated because the simulation was more than max_lag_s behind."""
-        self._mount_motion: tuple[np.ndarray, np.ndarray, tuple[float, ...], float] | None = None
-        self._pose_queue: deque[tuple[float, tuple, tuple, tuple | None]] = deque()
-        """Mount poses waiting for the simulation's clock to reach the device time they were taken at."""
+        self._mount_path: MountPath | None = None
+        """The mount's poses on the simulation's clock (made at the first pose: no cost without a mount)."""
         self.rng = np.random.default_rng(options.seed)
         self._radius = [c.spool_radius_m for c in config.cables]
         if config.read_only:
@@ -148,30 +144,19 @@ class SimCableGroup(CableGroupBase):
         if behind > self.max_lag_s:
             self._epoch_s += behind - self.max_lag_s
             self.skipped_s += behind - self.max_lag_s
-        epoch = self._epoch_s
-        target = now_s - epoch
+        target = now_s - self._epoch_s
         if self.max_slice_s is not None:
             target = min(target, self.world.time_s + self.max_slice_s)
         deadline = None if self.slice_budget_s is None else time.perf_counter() + self.slice_budget_s
-        half_tick = MOTOR_TICK_S / 2
-        while True:  # in chunks that end where the next queued mount pose is due
-            sim_now = epoch + self.world.time_s
-            while self._pose_queue and self._pose_queue[0][0] <= sim_now + half_tick:
-                self._take_pose(*self._pose_queue.popleft())
-            self._move_mount(sim_now)
-            end = target if not self._pose_queue else min(target, self._pose_queue[0][0] - epoch)
-            if self.world.time_s + half_tick > target:
-                break
-            ticks = max(1, int((end - self.world.time_s) / MOTOR_TICK_S + 1e-6))
-            if deadline is None:
+        ticks = int((target - self.world.time_s) / MOTOR_TICK_S + 1e-6)
+        if deadline is None:
+            if ticks > 0:
                 self.world.step(ticks)
-                continue
-            for _ in range(ticks):  # tick by tick, within the wall-time budget
+        else:
+            for _ in range(ticks):  # tick by tick, within the wall-time budget (at least one tick)
                 self.world.step(1)
                 if time.perf_counter() > deadline:
                     break
-            if time.perf_counter() > deadline:
-                break
         self.lag_s = max(0.0, now_s - self._epoch_s - self.world.time_s)
         unstable = self.world.instability()
         if unstable is not None and self._fault is None:
@@ -203,16 +188,21 @@ class SimCableGroup(CableGroupBase):
                        velocity_m_s: tuple[float, float, float] | None = None,
                        at_s: float | None = None) -> None:
         """Place the mount (world frame, z up, ENU). Without `at_s`: now, for the next steps. With the
-        device-clock time `at_s` the pose was measured at: when the simulation's clock gets there (a
-        lagging simulation replays its mount's path on its own clock, so the arm feels the drone's
-        motion as it was, only later), and with its velocity the mount moves on along it (for up to
-        MAX_EXTRAPOLATE_S) until the next pose."""
+        device-clock time `at_s` the pose was taken at: a waypoint of the mount's path, which the
+        simulation follows tick by tick on its own clock (a lagging simulation replays the drone's
+        motion as it was, only later), interpolating between poses and moving on along the newest
+        one's velocity (see spirob_fleet.backends.mount_path)."""
+        path = self._path()
         if at_s is None:
-            self._pose_queue.clear()
-            self._take_pose(None, position_m, quat_wxyz, None)
-            return
-        self._pose_queue.append((float(at_s), tuple(position_m), tuple(quat_wxyz),
-                                 None if velocity_m_s is None else tuple(velocity_m_s)))
+            path.place(position_m, quat_wxyz)
+        else:
+            path.add(at_s, position_m, quat_wxyz, velocity_m_s)
+
+    def _path(self) -> MountPath:
+        if self._mount_path is None:
+            self._mount_path = MountPath(self.world, self._stamp_s)
+            self.world.drives.insert(0, self._mount_path)
+        return self._mount_path
 
     def catch_up(self) -> float:
         """Drop the lag: skip the simulation's clock ahead to the device clock's last poll and put the
@@ -222,26 +212,10 @@ class SimCableGroup(CableGroupBase):
         if self._epoch_s is not None and dropped > 0:
             self._epoch_s += dropped
             self.skipped_s += dropped
-        while self._pose_queue:
-            self._take_pose(*self._pose_queue.popleft())
+        if self._mount_path is not None:
+            self._mount_path.catch_up()
         self.lag_s = 0.0
         return dropped
-
-    def _take_pose(self, at_s: float | None, position_m: Sequence[float], quat_wxyz: Sequence[float],
-                   velocity_m_s: Sequence[float] | None) -> None:
-        self.world.set_mount_pose(position_m, quat_wxyz)
-        if velocity_m_s is None or at_s is None or not all(math.isfinite(v) for v in velocity_m_s):
-            self._mount_motion = None
-            return
-        self._mount_motion = (np.asarray(position_m, float), np.asarray(velocity_m_s, float),
-                              tuple(quat_wxyz), float(at_s))
-
-    def _move_mount(self, sim_now_s: float) -> None:
-        if self._mount_motion is None:
-            return
-        position, velocity, quat, at_s = self._mount_motion
-        dt = min(max(0.0, sim_now_s - at_s), MAX_EXTRAPOLATE_S)
-        self.world.set_mount_pose(tuple(position + velocity * dt), quat)
 
     def add_object(self, spec: dict[str, Any]) -> str:
         """Add an object to the scene (see spirob_fleet.sim.objects); returns its name. An object of

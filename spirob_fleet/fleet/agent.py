@@ -36,6 +36,7 @@ from spirob_fleet.fleet import codec
 from spirob_fleet.fleet.events import Event, EventDetector
 from spirob_fleet.fleet.keys import FleetKeys
 from spirob_fleet.fleet.ops import OpHandler
+from spirob_fleet.fleet.stamp_map import StampMap
 from spirob_fleet.fleet.watchdog import Watchdog
 
 log = logging.getLogger(__name__)
@@ -111,6 +112,8 @@ class DeviceAgent:
         self._ops = OpHandler(self)
         self._event_pub: Any = None
         self._waiting = 0
+        self._mount_stamps = StampMap()
+        """The mount's own stamps on this agent's clock (its poses replayed with its spacing, not ours)."""
         self._mount_poses: collections.deque[tuple[Any, Any, Any, float]] = collections.deque(maxlen=10000)
         """Mount poses received (with the device time), handed to the backend at the next tick."""
         self._lagging = False
@@ -418,10 +421,12 @@ class DeviceAgent:
             position, quat = tuple(pose["position_m"]), tuple(pose["quat_wxyz"])
             velocity = pose.get("velocity_m_s")
             velocity = tuple(float(v) for v in velocity) if velocity is not None else None
+            stamp = pose.get("stamp_s")
+            stamp = float(stamp) if isinstance(stamp, int | float) else None
             if len(position) != 3 or len(quat) != 4 or (velocity is not None and len(velocity) != 3):
                 raise ValueError(f"position {position}, quat {quat}, velocity {velocity}")
         except (ValueError, KeyError, TypeError) as exc:
             log.warning("agent %s: bad pose from %s: %r", self.name, self.config.mount, exc)
             return
         # no lock here: a slow tick must not hold up Zenoh's delivery of commands behind this sample
-        self._mount_poses.append((position, quat, velocity, self.now_s()))
+        self._mount_poses.append((position, quat, velocity, self._mount_stamps.local_s(stamp, self.now_s())))
