@@ -7,7 +7,9 @@ backend: sim
 backends:
   # no floor plane: the arm hangs 1 m under the drone, which stands on the ground before take-off and
   # after landing (a floor would hold the arm 1 m deep in it); missions place ground pads as objects
-  sim: {table: false}
+  # pyramidal friction cones: the curled arm holding the barrel runs about 2x faster (0.6x → 1.3x real
+  # time on this 2-core machine; see benchmarks/sim_speed.py), so the live mission's simulation keeps up
+  sim: {table: false, friction_cone: pyramidal}
   ideal: {}
   dji_can: {interface: socketcan, channel: can0, bitrate: 1000000}
 cables:

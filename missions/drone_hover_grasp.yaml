@@ -6,15 +6,15 @@
 # Frames: the scene is in drone_arm's simulation, in the world ENU frame of the drone's pose (x east,
 # y north, z up; the drone takes off at the origin); drone go-tos are local NED (north, east, down).
 # With yaw 0 the drone faces north, so the arm's whip (away from cable c1) goes north (+y): the
-# hover point is 0.18 m south of the handle and 0.65 m above it (near the geometry of tests/mission/
+# hover point is 0.14 m south of the handle and 0.65 m above it (near the geometry of tests/mission/
 # test_whip.py's bar). The barrel's handle bar lies east-west, across the whip.
-# Status (Dec 2026, loaded 2-core machine, `spirob-fleet up` + this file): the flight, the whip's
-# catch and the tightening work live (the whip caught the handle at the first attempt in 6 of 7 runs
-# once the vehicle sim flew in calm air with a cm-grade estimate; the curl lifted the barrel 0.09-
-# 0.15 m, the tightening 0.39-0.54 m), but the barrel then slips out of the arm in the climb (in
-# 6 of 6 runs; the simulated-time test's 0.4 m/s climb with a still mount holds it), and the mission
-# fails there, measured. With the barrel in the arm its simulation runs at ~0.2x real time here: the
-# drone_arm agent keeps serving, lags and replays the drone's path later (see backends/sim.py).
+# Status (16 Dec 2026, 2-core machine, `spirob-fleet up --only devices/drone.yaml devices/drone_arm.yaml`
+# + this file, 8 runs in a row on one fleet): 5 succeeded end to end in 43-77 s (the barrel rose
+# 1.59-1.67 m for the arm base's 1.23 m and was put down on the pad); in 2 runs all 5 whips missed
+# the handle, in 1 the barrel slipped out in the climb (the step failed, measured). The catch is
+# sensitive to where the arm hangs: on simulated time it caught from 0.13-0.15 m and 0.20-0.21 m.
+# The arm's simulation uses pyramidal friction cones (devices/drone_arm.yaml; ~2x faster) and its
+# mount follows the drone's poses tick by tick on their own stamps (backends/mount_path.py).
 # The grasp is measured, not assumed: whip_curl says whether the arm presses on the barrel after the
 # curl and how far it lifted it; every drone step after it compares the barrel's rise with the arm's
 # base's rise in the simulation since the grasp (held_lift), and fails when the barrel stayed behind.
@@ -25,7 +25,8 @@ description: the drone hovers beside a barrel, the arm whips to its handle, curl
 # put down (wide, so that a barrel knocked over by a missed whip stays on it rather than falling away).
 scene:
   drone_arm:
-    - {kind: box, name: ground, size_m: [3.0, 5.0, 0.05], position_m: [0.0, 3.5, -0.025], fixed: true}
+    # 0.5 m thick: the arm presses the lowered barrel onto it, and through a 5 cm pad the barrel tunnelled
+    - {kind: box, name: ground, size_m: [3.0, 5.0, 0.5], position_m: [0.0, 3.5, -0.25], fixed: true}
     - {kind: barrel, name: barrel, position_m: [0.0, 3.14, 0.0], quat_wxyz: [0.7071068, 0.0, 0.0, 0.7071068]}
 steps:
   - type: activate
@@ -35,9 +36,9 @@ steps:
   - {type: drone, name: approach high, action: goto, position_ned_m: [2.0, 0.0, -2.0], tolerance_m: 0.3}
   - {type: drone, name: descend beside the barrel, action: goto, position_ned_m: [2.6, 0.0, -1.06],
      tolerance_m: 0.2}
-  # 0.18 m south of the handle: on simulated time the whip catches it from 0.16 to 0.20 m (0.14 m:
-  # the curl rolls the arm up above the handle, 0.22 m: it falls short)
-  - {type: drone, name: creep to the hover point, action: goto, position_ned_m: [2.96, 0.0, -1.06],
+  # 0.14 m south of the handle: on simulated time (a still mount, one whip each) the whip caught it
+  # from 0.13, 0.14 and 0.15 m, and at 0.20-0.21 m; it missed at 0.16-0.19 m and beyond 0.21 m
+  - {type: drone, name: creep to the hover point, action: goto, position_ned_m: [3.0, 0.0, -1.06],
      tolerance_m: 0.05}
   - {type: drone, name: hover, action: hold, duration_s: 1.0, tolerance_m: 0.3}
   # The whip's catch depends on how the arm swings and where the drone is (a free barrel is also
@@ -66,9 +67,9 @@ steps:
           - {cable: c2, mode: relaxed}
           - {cable: c3, mode: relaxed}
         hold_s: 1.5
-      - {type: drone, name: back to the hover point, action: goto, position_ned_m: [2.96, 0.0, -1.06],
+      - {type: drone, name: back to the hover point, action: goto, position_ned_m: [3.0, 0.0, -1.06],
          tolerance_m: 0.05}
-      # the whip catches the handle from 0.16 to 0.20 m south of it (simulated time, a still mount):
+      # the whip catches the handle from 0.13 to 0.15 m south of it (simulated time, a still mount):
       # wait until the drone is within 2.5 cm of the hover point
       - {type: drone, name: wait for the hover point, action: hold, duration_s: 0.0, tolerance_m: 0.025}
       - type: whip_curl
@@ -95,19 +96,31 @@ steps:
       # the climb in four go-tos of 0.31 m: one go-to of 1.24 m starts at 1.5 m/s (the position
       # loop's gain 1.2/s), which shakes the barrel out of the arm; each stage checks the barrel
       # rose with the drone (the step fails if it did not)
-      - {type: drone, name: climb with the barrel 1, action: goto, position_ned_m: [2.96, 0.0, -1.37],
+      - {type: drone, name: climb with the barrel 1, action: goto, position_ned_m: [3.0, 0.0, -1.37],
          tolerance_m: 0.1}
-  - {type: drone, name: climb with the barrel 2, action: goto, position_ned_m: [2.96, 0.0, -1.68], tolerance_m: 0.1}
-  - {type: drone, name: climb with the barrel 3, action: goto, position_ned_m: [2.96, 0.0, -1.99], tolerance_m: 0.1}
-  - {type: drone, name: climb with the barrel 4, action: goto, position_ned_m: [2.96, 0.0, -2.3], tolerance_m: 0.15}
+  - {type: drone, name: climb with the barrel 2, action: goto, position_ned_m: [3.0, 0.0, -1.68], tolerance_m: 0.1}
+  - {type: drone, name: climb with the barrel 3, action: goto, position_ned_m: [3.0, 0.0, -1.99], tolerance_m: 0.1}
+  - {type: drone, name: climb with the barrel 4, action: goto, position_ned_m: [3.0, 0.0, -2.3], tolerance_m: 0.15}
   - {type: drone, name: hold up, action: hold, duration_s: 2.0, tolerance_m: 0.5}
-  - {type: drone, name: fly back, action: goto, position_ned_m: [1.6, 0.0, -2.3], tolerance_m: 0.3}
-  - {type: drone, name: lower the barrel, action: goto, position_ned_m: [1.6, 0.0, -0.62], tolerance_m: 0.15}
+  # put down 1.2 m inside the pad's south edge (at 0.6 m the barrel, on its side, rolled off it)
+  - {type: drone, name: fly back, action: goto, position_ned_m: [2.2, 0.0, -2.3], tolerance_m: 0.3}
+  - {type: drone, name: lower the barrel, action: goto, position_ned_m: [2.2, 0.0, -0.62], tolerance_m: 0.15}
+  # release: relax the curling cables and pull the whip cable, which bends the arm the other way
+  # and unhooks the handle (relaxed alone, the arm stayed hooked and dragged the barrel off the pad
+  # in the climb away), then let the arm hang
+  - type: cables
+    name: release (uncurl off the handle)
+    device: drone_arm
+    set:
+      - {cable: c2, mode: relaxed}
+      - {cable: c3, mode: relaxed}
+      - {cable: c1, mode: position, setpoint: -0.06 m}
+    hold_s: 2.0
   - type: safe
-    name: release (relax the cables)
+    name: let go (relax the cables)
     devices: [drone_arm]
     action: relax
-  - {type: wait, name: let go, duration_s: 2.0}
-  - {type: drone, name: climb away, action: goto, position_ned_m: [1.6, 0.0, -1.8], tolerance_m: 0.3}
+  - {type: wait, name: let the arm hang, duration_s: 1.0}
+  - {type: drone, name: climb away, action: goto, position_ned_m: [2.2, 0.0, -1.8], tolerance_m: 0.3}
   - {type: drone, name: move aside, action: goto, position_ned_m: [-1.0, 0.0, -1.8], tolerance_m: 0.3}
   - {type: drone, name: land, action: land}

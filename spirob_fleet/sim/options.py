@@ -24,6 +24,9 @@ class SimOptions(BaseModel):
     stiffness_scale: float = Field(1.0, gt=0, le=100, description="calibration factor on the layer model")
     damping_ratio: float = Field(0.5, ge=0, le=10)
     friction: float = Field(0.8, ge=0, le=5, description="TPU body against objects")
+    friction_cone: Literal["elliptic", "pyramidal"] = Field(
+        "elliptic", description="MuJoCo's friction cone: elliptic (exact) or pyramidal (4 facets; about 2x "
+                                "faster for a curled 3-cable arm in contact)")
     cable_friction_n: float = Field(0.05, ge=0, le=50, description="dry friction of a cable in its holes")
     gravity: bool = True
     model_scale: float | None = Field(None, gt=0, le=1000,

@@ -61,7 +61,8 @@ def _new_spec(options: SimOptions, scale: float) -> mujoco.MjSpec:
     # implicitfast would only add cost
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
     spec.option.gravity = [0.0, 0.0, -9.81 * scale] if options.gravity else [0.0, 0.0, 0.0]
-    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.cone = (mujoco.mjtCone.mjCONE_PYRAMIDAL if options.friction_cone == "pyramidal"
+                        else mujoco.mjtCone.mjCONE_ELLIPTIC)
     spec.option.noslip_iterations = 0
     if options.table:
         spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_PLANE,
