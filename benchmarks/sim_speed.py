@@ -174,7 +174,8 @@ def main(argv: list[str] | None = None) -> int:
         "poll_hz": args.poll_hz,
         "repeat": args.repeat,
         "machine": {"python": platform.python_version(), "mujoco": mujoco.__version__,
-                    "cpus": os.cpu_count(), "note": "shared 2-core machine, other jobs running"},
+                    "cpus": os.cpu_count(), "load_avg_at_end": os.getloadavg(),
+                    "note": "figures depend on the machine's load (see load_avg_at_end)"},
         "goals": {"overhead_ratio_max": 1.25, "planar_arm_rtf_min": 10.0},
         "devices": results,
     }
