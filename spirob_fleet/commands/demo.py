@@ -69,6 +69,8 @@ def _highlights(result: Any) -> list[str]:
             rates = ", ".join(f"{k} {v:.0%}" for k, v in m["success_rate"].items())
             lines.append(f"{record.name}: {m.get('cycles')} cycles, success {rates}")
         for key in ("grasp_held", "held", "lifted_m", "contact_current_a", "max_error_m"):
+            if key == "max_error_m" and not m.get("samples"):
+                continue  # a hold that only waited to get there measured no error
             if key in m and not isinstance(m[key], dict | list):
                 value = m[key]
                 shown = f"{value:.3g}" if isinstance(value, float) else str(value)

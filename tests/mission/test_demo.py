@@ -1,0 +1,44 @@
+"""`spirob-fleet demo`, the README's main job: it starts the simulated fleet, runs missions with
+progress, prints a summary and says how to open the runs. Here with the octopus mission only (the
+full demo's drone and array missions are minutes of physics; `./scripts/demo` runs all three)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+from spirob_fleet.commands.demo import _highlights
+from spirob_fleet.mission.record import StepRecord
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_demo_starts_the_fleet_runs_a_mission_and_says_how_to_look_at_it(tmp_path: Path) -> None:
+    runs = tmp_path / "runs"
+    proc = subprocess.run(
+        [sys.executable, "-m", "spirob_fleet.cli", "demo", "missions/octopus_grasp.yaml",
+         "--runs-dir", str(runs)],
+        cwd=ROOT, capture_output=True, text=True, timeout=600,
+    )
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    out = proc.stdout
+    assert "fleet up in" in out and "=== mission octopus_grasp" in out
+    assert "SUCCESS  octopus_grasp" in out and "grasp_held = True" in out
+    run_dirs = [d for d in runs.iterdir() if d.is_dir()]
+    assert len(run_dirs) == 1
+    result = json.loads((run_dirs[0] / "mission_result.json").read_text())
+    assert result["outcome"] == "success"
+    assert f"spirob-fleet logs show {run_dirs[0].name}" in out
+    assert any(p.suffix == ".rrd" for p in run_dirs[0].iterdir())  # the agents' and the engine's logs
+
+
+def test_summary_leaves_out_a_hold_that_measured_nothing() -> None:
+    waited = StepRecord("1", "drone", "wait for the hover point", "success", measured={"max_error_m": 0.0,
+                                                                                          "samples": 0})
+    held = StepRecord("2", "drone", "hover", "success", measured={"max_error_m": 0.035, "samples": 20})
+    grasp = StepRecord("3", "whip_curl", "whip", "success", measured={"held": True})
+    result = SimpleNamespace(records=lambda: [waited, held, grasp])
+    assert _highlights(result) == ["2 hover: max_error_m = 0.035", "3 whip: held = True"]
