@@ -236,7 +236,8 @@ class DeviceAgent:
                     self._excuse(late)
 
     def _excuse(self, duration_s: float) -> None:
-        """The agent could not hear its client for `duration_s`: that is not the client's silence."""
+        """The agent could not hear its client for `duration_s`: that is not the client's silence.
+        (The lock is re-entrant: the tick calls this while it holds it.)"""
         with self._lock:
             self.watchdog.excuse(duration_s, self.now_s())
             self.excused_s += duration_s
@@ -259,8 +260,7 @@ class DeviceAgent:
             state = self._poll_locked()
             held_s = self.now_s() - now
             if held_s > LATE_WAKE_S:  # a slow slice: commands waited for it, not for the client
-                self.watchdog.excuse(held_s, self.now_s())
-                self.excused_s += held_s
+                self._excuse(held_s)
             self.latest = state
             if self.detector is not None:
                 events += self.detector.update(state)

@@ -118,10 +118,9 @@ def run_mission_live(
             link.on_link_lost(
                 lambda lost, name=name: engine.abort(f"drone {name}: MAVLink link lost ({lost})")
             )
-        _catch_up(client, [d for d in spec.devices() if d not in links])
-        recording = _start_recordings(
-            client, [d for d in spec.devices() if d not in links], run.dir, recording_id
-        )
+        agents = [d for d in spec.devices() if d not in links]
+        _catch_up(client, agents)
+        recording = _start_recordings(client, agents, run.dir, recording_id)
         control = MissionControlServer(_session_of(client), FleetKeys(client.keys.fleet), engine)
         result = engine.run()
         outcome = result.outcome

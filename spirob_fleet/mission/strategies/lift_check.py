@@ -133,7 +133,7 @@ class DroneLiftBehaviour(DroneBehaviour):
     def start(self, ctx: MissionContext) -> None:
         self._ctx_started = False
         self._devices = sorted({device for device, _ in ctx.scene_names})
-        self._sync = self._sync_targets(ctx, 0.0) if self._devices and self.step.action == "hold" else {}
+        self._sync = self._sync_targets(ctx) if self._devices and self.step.action == "hold" else {}
         self._sync_until = time.monotonic() + SYNC_WALL_S
         self._track: list[dict[str, Any]] = []
         self._end_sync: dict[str, float] | None = None
@@ -151,12 +151,13 @@ class DroneLiftBehaviour(DroneBehaviour):
         self._ctx_started = True
         super().start(ctx)
 
-    def _sync_targets(self, ctx: MissionContext, extra_s: float) -> dict[str, float]:
+    def _sync_targets(self, ctx: MissionContext) -> dict[str, float]:
+        """The device clock now, per simulated device that has one: where its simulation must get."""
         out = {}
         for device in self._devices:
             now = _device_now_s(ctx, device)
             if now is not None:
-                out[device] = now + extra_s
+                out[device] = now
         return out
 
     def _caught_up(self, ctx: MissionContext, targets: dict[str, float]) -> bool:
@@ -197,7 +198,7 @@ class DroneLiftBehaviour(DroneBehaviour):
         descended = self._up0 is not None and up1 is not None and self._up0 - up1 >= MIN_CLIMB_M
         if status is Status.SUCCESS and descended:
             if self._end_sync is None:
-                self._end_sync = self._sync_targets(ctx, 0.0)
+                self._end_sync = self._sync_targets(ctx)
                 self._sync_until = time.monotonic() + SYNC_WALL_S
                 self._wait_from = time.monotonic()
             if not self._caught_up(ctx, self._end_sync):
