@@ -48,6 +48,8 @@ def test_bad_sim_option_is_a_config_error():
         create(planar_config(stiffness_scale=-1))
     with pytest.raises(ConfigError, match="no_such_option"):
         create(planar_config(no_such_option=1))
+    with pytest.raises(ConfigError, match="friction_cone"):
+        create(planar_config(friction_cone="conical"))
 
 
 def test_scene_that_does_not_fit_the_design():
