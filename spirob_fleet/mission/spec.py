@@ -221,7 +221,8 @@ class WhipCurlStep(StepBase):
 
 
 class ArrayPickStep(StepBase):
-    """6-arm gripper on a rigid arm: approach, descend, curl (outer), lift, check the hold, carry, release."""
+    """Array gripper on a rigid arm (Figure 6B): approach open, descend, curl round the object, lift, check
+    the hold, carry, release. Heights are of the mount's flange above the object's position."""
 
     type: Literal["array_pick"] = "array_pick"
     gripper: DEVICE
@@ -230,11 +231,29 @@ class ArrayPickStep(StepBase):
     approach_height_m: Length = Field(0.30, gt=0)
     grasp_height_m: Length = Field(0.12, gt=0)
     lift_height_m: Length = Field(0.35, gt=0)
+    max_lift_m: Length = Field(0.15, gt=0, description="the lift rises at most this far above grasp height")
     carry_to_m: tuple[Length, Length, Length] | None = None
-    curl_tension_n: Force = Field(45.0, gt=0)
+    open_tension_n: Force = Field(10.0, gt=0, description="opening group's pull during approach and descent")
+    curl_pull_m: Length = Field(0.03, gt=0, le=0.15,
+                                description="the grasping cable is pulled in to this far from its zero …")
+    curl_tension_n: Force = Field(45.0, gt=0, description="… unless its tension reaches this (then held)")
+    curl_ramp_s: Duration = Field(1.0, gt=0, description="the grasping cable's setpoint ramps over this time")
+    curl_time_s: Duration = Field(1.5, gt=0, description="time the curl is given before the lift (with ramp)")
+    lift_speed_m_s: Speed = Field(0.1, gt=0, description="mount speed while lifting (≤ mount_speed_m_s)")
+    hold_rise_fraction: float = Field(0.5, gt=0, le=1.0,
+                                      description="held: the object rose this fraction of the mount's lift …")
+    hold_min_tension_n: Force = Field(2.0, ge=0, description="… and the grasping cable carries this tension")
     release_tension_n: Force = Field(20.0, gt=0)
+    release_s: Duration = Field(1.5, gt=0, description="time the open is given to let the object go")
     mount_speed_m_s: Speed = Field(0.25, gt=0)
     settle_s: Duration = Field(1.0, ge=0)
+
+    @model_validator(mode="after")
+    def _curl_covers_ramp(self) -> ArrayPickStep:
+        if self.curl_time_s < self.curl_ramp_s:
+            raise ValueError(f"curl_time_s ({self.curl_time_s} s) is shorter than curl_ramp_s "
+                             f"({self.curl_ramp_s} s): the lift would start before the curl is pulled in")
+        return self
 
 
 # --- composition --------------------------------------------------------------------------------

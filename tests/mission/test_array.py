@@ -81,3 +81,27 @@ def test_an_unknown_object_is_a_clear_failure(fleet: LocalFleet) -> None:
     assert result.outcome == "failure"
     [record] = result.records("array_pick")
     assert "not in array_gripper's scene" in record.message
+
+
+def test_the_cycle_follows_its_timing_and_lift_fields() -> None:
+    """The pick's tuning is in the mission file: a shorter curl, open and lift take effect."""
+    ball = {"kind": "sphere", "name": "tree", "diameter_m": 0.03, "position_m": [0.3, 0.0, 0.015]}
+    fields = {"grasp_height_m": 0.12, "on_failure": "skip", "curl_ramp_s": 0.3, "curl_time_s": 0.4,
+              "release_s": 0.3, "max_lift_m": 0.05, "lift_speed_m_s": 0.2, "settle_s": 0.2}
+    with gripper_fleet(arms=1) as fleet:
+        result = run(fleet, pick(**fields), scene=[ball])
+    [record] = result.records("array_pick")
+    phase_s = record.measured["phase_s"]
+    assert 0.38 <= phase_s["curl"] <= 0.45  # curl_time_s, not the 1.5 s default
+    assert 0.28 <= phase_s["release"] <= 0.35  # release_s
+    assert abs(record.measured["mount_lift_m"] - 0.05) < 0.006  # max_lift_m caps the lift
+    assert phase_s["lift"] < 0.5  # 5 cm at 0.2 m/s, not 15 cm at 0.1 m/s
+
+
+def test_a_curl_shorter_than_its_ramp_is_refused() -> None:
+    from pydantic import ValidationError
+
+    from spirob_fleet.mission.spec import ArrayPickStep
+
+    with pytest.raises(ValidationError, match=r"curl_time_s .* shorter than curl_ramp_s"):
+        ArrayPickStep.model_validate(pick(curl_ramp_s=2.0, curl_time_s=1.0))

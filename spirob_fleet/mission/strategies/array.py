@@ -1,15 +1,17 @@
 """Array pick cycle of the multi-SpiRob gripper on a rigid arm (the paper's Figure 6B).
 
 Phases, each timed: *approach* (the mount above the object, the gripper opened: the opening group
-pulled with `OPEN_TENSION_N`, which curls every arm outwards and up, out of the object's way),
+pulled with `open_tension_n`, which curls every arm outwards and up, out of the object's way),
 *descend* (to `grasp_height_m` above the object, still open), *curl* (the opening group relaxed and
-the grasping group pulled in to `CURL_PULL_M`, the setpoint ramped over `CURL_RAMP_S`; its tension
+the grasping group pulled in to `curl_pull_m`, the setpoint ramped over `curl_ramp_s`; its tension
 capped at `curl_tension_n`, after which it is held at that tension: the arms unroll down round the
 object and curl in under and around it, entangling with it), *lift* (the mount up by at most
-`LIFT_M`, to `lift_height_m` above where the object was), *check* (after `settle_s`: the hold — the
-object rose with the gripper and the grasping cable is loaded), *carry* (to `carry_to_m`, if given),
-*release* (the grasping group relaxed, the opening group pulled with `release_tension_n`: the arms
-curl open and let go). The hold check decides the step: a failed check releases and fails.
+`max_lift_m`, at `lift_speed_m_s`, to `lift_height_m` above where the object was), *check* (after
+`settle_s`: the hold — the object rose by `hold_rise_fraction` of the mount's lift and the grasping
+cable still carries `hold_min_tension_n`), *carry* (to `carry_to_m`, if given),
+*release* (the grasping group relaxed, the opening group pulled with `release_tension_n` for
+`release_s`: the arms curl open and let go). The hold check decides the step: a failed check
+releases and fails.
 
 Cable groups and the paper's names. In the simulation (spirob_fleet.sim.scenes, gripper) cable 0 of
 each arm faces outwards (the *outer* group, the paper's Group 1) and cables 1–2 inwards (the *inner*
@@ -40,32 +42,12 @@ GRASP_GROUP = "inner"
 """The device cable that bends the arms in around the object (see the module's docstring)."""
 OPEN_GROUP = "outer"
 """The device cable that curls the arms outwards, opening the gripper."""
-OPEN_TENSION_N = 10.0
-"""Opening group's pull during approach and descent (spec field wanted): enough to curl the 6 arms
-outwards and up (tips ~4 cm below the flange, ~9 cm out from the axis in the sim)."""
-CURL_PULL_M = 0.03
-"""The grasping cable is pulled to this far in from its zero (the straight arms at start; position mode),
-unless its tension reaches curl_tension_n first. Absolute, not from the current length: a relaxed
-cable pays out slack while the other group bends the arms, and a pull from there only takes it up."""
-CURL_RAMP_S = 1.0
-"""The grasping cable's setpoint goes from where it is to −CURL_PULL_M over this time (spec field
-wanted): a step would whip the arms round and knock light objects away."""
 CURL_START_MAX_M = 0.045
-"""The ramp starts where the grasping cable is, but no further out than this (inside the device's
-max_length_m, 0.05 m): with the arms curled open it has paid out ~6 cm."""
-CURL_TIME_S = 1.5
-"""Time the curl is given before lifting (the ramp, then the arms wrap and settle)."""
-LIFT_SPEED_M_S = 0.1
-"""Mount speed while lifting (slower than the approach: the entangled object must follow)."""
-LIFT_M = 0.15
-"""The lift is at most this far above the mount's grasp height (spec field wanted): enough for the
-hold check, and each simulated second of a held object costs tens of seconds of CPU."""
-HOLD_RISE_FRACTION = 0.5
-"""Held: during the lift, the object rose by at least this fraction of the mount's rise …"""
-HOLD_MIN_TENSION_N = 2.0
-"""… and the grasping cable still carries at least this tension."""
-RELEASE_TIME_S = 1.5
-"""Time given to the open for the object to leave the arms."""
+"""The curl's ramp starts where the grasping cable is, but no further out than this (inside the device's
+max_length_m, 0.05 m): with the arms curled open it has paid out ~6 cm. The ramp then goes to
+−curl_pull_m — absolute, from the cable's zero (the straight arms at start), not from its current length:
+a relaxed cable pays out slack while the other group bends the arms, and a pull from there only takes
+it up."""
 POSITION_TOLERANCE_M = 0.005
 """A mount move is done when the mount has stopped within this distance of its target."""
 
@@ -90,7 +72,7 @@ class ArrayPickBehaviour(Behaviour):
         self.targets = {
             "approach": (x, y, z + step.approach_height_m),
             "descend": (x, y, z + step.grasp_height_m),
-            "lift": (x, y, z + min(step.lift_height_m, step.grasp_height_m + LIFT_M)),
+            "lift": (x, y, z + min(step.lift_height_m, step.grasp_height_m + step.max_lift_m)),
         }
         if step.carry_to_m is not None:
             self.targets["carry"] = tuple(float(v) for v in step.carry_to_m)
@@ -101,7 +83,7 @@ class ArrayPickBehaviour(Behaviour):
         self.curl_from_m = 0.0
         self._open_gripper(ctx)
         ctx.fleet.set_cables(step.gripper, [{"cable": self.open, "mode": "force",
-                                             "setpoint": OPEN_TENSION_N}])
+                                             "setpoint": step.open_tension_n}])
         self._enter(ctx, "approach")
 
     resume = start  # after a pause: start the cycle again from the approach (the object may have moved)
@@ -117,7 +99,7 @@ class ArrayPickBehaviour(Behaviour):
         step, fleet = self.step, ctx.fleet
         self.phase, self.phase_started_s = phase, ctx.now_s()
         if phase in self.targets:
-            speed = LIFT_SPEED_M_S if phase == "lift" else step.mount_speed_m_s
+            speed = step.lift_speed_m_s if phase == "lift" else step.mount_speed_m_s
             fleet.move(step.mount, list(self.targets[phase]), min(speed, step.mount_speed_m_s))
         elif phase == "curl":
             self.curl_from_m = min(CURL_START_MAX_M, fleet.state(step.gripper).cables[self.grasp_i].length_m)
@@ -166,11 +148,11 @@ class ArrayPickBehaviour(Behaviour):
                                                  "setpoint": step.curl_tension_n}])
                 self.capped = True
             elif not self.capped:
-                ramp = min(1.0, t / CURL_RAMP_S)
-                setpoint = self.curl_from_m + (-CURL_PULL_M - self.curl_from_m) * ramp
+                ramp = min(1.0, t / step.curl_ramp_s)
+                setpoint = self.curl_from_m + (-step.curl_pull_m - self.curl_from_m) * ramp
                 fleet.set_cables(step.gripper, [{"cable": self.grasp, "mode": "position",
                                                  "setpoint": setpoint}])
-            if t < CURL_TIME_S:
+            if t < step.curl_time_s:
                 return Status.RUNNING
             self.measured["curl_tension_n"] = round(grasp.tension_n, 3)
             self.measured["curl_pulled_m"] = round(-grasp.length_m, 4)
@@ -188,7 +170,7 @@ class ArrayPickBehaviour(Behaviour):
             self._done(ctx, "check")
             return self._check_hold(ctx, grasp.tension_n)
         if phase == "release":
-            if t < RELEASE_TIME_S:
+            if t < step.release_s:
                 return Status.RUNNING
             self._done(ctx, "release")
             return self._after_release(ctx, gstate)
@@ -202,8 +184,8 @@ class ArrayPickBehaviour(Behaviour):
         # the rise during the lift only: a curl that scoops the object up (or knocks it onto the arms) and
         # leaves it there while the mount goes up is not a hold
         object_rise = obj[2] - self.object_before_lift[2]
-        loaded = tension_n >= HOLD_MIN_TENSION_N
-        rose = object_rise >= HOLD_RISE_FRACTION * mount_rise
+        loaded = tension_n >= step.hold_min_tension_n
+        rose = object_rise >= step.hold_rise_fraction * mount_rise
         self.held = loaded and rose
         self.measured.update(
             object_lift_m=round(object_rise, 4),
