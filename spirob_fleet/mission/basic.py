@@ -6,7 +6,7 @@ import math
 from typing import Any
 
 from spirob_fleet.mission.behaviour import Behaviour, Status
-from spirob_fleet.mission.context import MissionContext
+from spirob_fleet.mission.context import MissionContext, MissionError
 from spirob_fleet.mission.port import cable_index, cable_reading
 
 POSITION_TOLERANCE_M = 0.005
@@ -35,7 +35,11 @@ class WaitBehaviour(Behaviour):
         if step.duration_s is not None:
             return Status.SUCCESS if self.elapsed_s(ctx) >= step.duration_s else Status.RUNNING
         cond = step.until
-        index = cable_index(ctx.fleet.cable_names(cond.device), cond.cable)
+        try:
+            index = cable_index(ctx.fleet.cable_names(cond.device), cond.cable)
+        except KeyError as exc:
+            raise MissionError(f"{cond.device}: {exc.args[0]}",
+                               hint="name one of its cables (or an index) in `until.cable`") from None
         value = cable_reading(ctx.fleet.state(cond.device), index, cond.field)
         self.measured[cond.field] = value
         above = cond.above is None or value > cond.above

@@ -73,7 +73,8 @@ def _substitute(value: Any, var: str, item: str) -> Any:
 
 
 class RepeatBehaviour(Behaviour):
-    """The steps `count` times, or `times_each` times per item of `over` with `${var}` replaced."""
+    """The steps `count` times, or `times_each` times per item of `over` with `${var}` replaced; with
+    `until: success` only until a cycle succeeds (a failed cycle moves on to the next)."""
 
     def __init__(self, step: Any, record: StepRecord, build: GuardBuilder, step_adapter: TypeAdapter) -> None:
         super().__init__(step, record)
@@ -118,13 +119,25 @@ class RepeatBehaviour(Behaviour):
                     return status
                 if status is Status.FAILURE:
                     cycle_record.status, cycle_record.ended_s = "failure", ctx.now_s()
-                    return self.fail(f"cycle {cycle_record.name} failed")
+                    if self.step.until != "success":
+                        return self.fail(f"cycle {cycle_record.name} failed")
+                    break  # until success: on to the next cycle
                 self.index += 1
-            failed = any(r.status in ("failure", "timeout") for c in cycle_record.children for r in c.walk())
-            cycle_record.status = "failure" if failed else "success"
-            cycle_record.ended_s = ctx.now_s()
+            if cycle_record.status != "failure":
+                records = (r for c in cycle_record.children for r in c.walk())
+                failed = any(r.status in ("failure", "timeout") for r in records)
+                cycle_record.status = "failure" if failed else "success"
+                cycle_record.ended_s = ctx.now_s()
             self.cycle += 1
+            if self.step.until == "success" and cycle_record.status == "success":
+                self._summarise()
+                self.measured["succeeded_item"] = cycle_record.measured["item"]
+                return self.succeed(f"cycle {cycle_record.name} succeeded "
+                                    f"({len(self.record.children) - 1} failed before it)")
             if self.cycle >= len(self.plan):
+                if self.step.until == "success":
+                    self._summarise()
+                    return self.fail(f"no cycle succeeded ({len(self.plan)} tried)")
                 return self._summarise()
             self._begin_cycle()
 

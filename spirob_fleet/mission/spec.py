@@ -272,13 +272,18 @@ class ParallelStep(StepBase):
 
 
 class RepeatStep(StepBase):
-    """Run steps `count` times, or once per item of `over` (as `${var}` in the steps)."""
+    """Run steps `count` times, or once per item of `over` (as `${var}` in the steps); with
+    `until: success`, only until a cycle succeeds."""
 
     type: Literal["repeat"] = "repeat"
     count: int | None = Field(None, ge=1, le=100000)
     over: list[str] | None = None
     var: str = Field("item", pattern=r"^[a-z_]+$")
     times_each: int = Field(1, ge=1, le=1000, description="with `over`: cycles per item")
+    until: Literal["all", "success"] = Field(
+        "all", description="all: run every cycle, a failed one fails the repeat (unless it is skipped); "
+                           "success: stop at the first cycle that succeeds, a failed one moves on to the "
+                           "next (e.g. the next hover point), the repeat fails when none succeeded")
     steps: list[Step] = Field(min_length=1)
 
     @model_validator(mode="after")
@@ -332,8 +337,9 @@ class MissionSpec(_Frozen):
                     found.add(value)
             for value in getattr(step, "devices", None) or []:
                 found.add(value)
-            if isinstance(step, WaitStep) and step.until is not None:
-                found.add(step.until.device)
+            until = step.until if isinstance(step, WaitStep) else None
+            if until is not None and not until.device.startswith("${"):  # a `${var}` is filled in later
+                found.add(until.device)
             for child in getattr(step, "steps", None) or []:
                 walk(child)
             if isinstance(step.on_failure, Recovery):

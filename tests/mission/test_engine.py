@@ -120,6 +120,43 @@ def test_repeat_over_items_reports_a_success_rate_per_item(ideal_fleet) -> None:
     assert {r.name for r in result.records("wait")} == {"w_cup", "w_egg"}
 
 
+def _wait_on(cable: str) -> dict:
+    """Holds at once on a planar_arm cable (tension above -1 N); on a cable it does not have it fails."""
+    return {"type": "wait", "name": "on ${item}", "timeout_s": 0.2,
+            "until": {"device": "planar_arm", "cable": cable, "field": "tension_n", "above": -1.0}}
+
+
+def test_repeat_until_success_skips_past_a_failed_cycle_and_stops_at_the_first_success(ideal_fleet) -> None:
+    rep_step = {"type": "repeat", "name": "try", "over": ["nowhere", "left", "elsewhere"],
+                "until": "success", "steps": [_wait_on("${item}")]}
+    result = MissionEngine(mission(ACTIVATE, rep_step), ideal_fleet).run()
+    assert result.outcome == "success", result.reason
+    rep = result.records("repeat")[0]
+    assert [c.name for c in rep.children] == ["nowhere", "left"]  # "elsewhere" never ran
+    assert [c.status for c in rep.children] == ["failure", "success"]
+    assert rep.measured["succeeded_item"] == "left"
+    assert "1 failed before it" in rep.message
+
+
+def test_repeat_until_success_fails_when_no_cycle_succeeded(ideal_fleet) -> None:
+    rep_step = {"type": "repeat", "name": "try", "over": ["nowhere", "elsewhere"], "until": "success",
+                "steps": [_wait_on("${item}")]}
+    result = MissionEngine(mission(ACTIVATE, rep_step), ideal_fleet).run()
+    assert result.outcome == "failure"
+    rep = result.records("repeat")[0]
+    assert [c.status for c in rep.children] == ["failure", "failure"]
+    assert rep.message == "no cycle succeeded (2 tried)"
+    assert rep.measured["overall_success_rate"] == 0.0
+
+
+def test_repeat_without_until_still_stops_at_a_failed_cycle(ideal_fleet) -> None:
+    rep_step = {"type": "repeat", "name": "try", "over": ["nowhere", "left"],
+                "steps": [_wait_on("${item}")]}
+    result = MissionEngine(mission(ACTIVATE, rep_step), ideal_fleet).run()
+    assert result.outcome == "failure"
+    assert [c.name for c in result.records("repeat")[0].children] == ["nowhere"]
+
+
 def test_parallel_fails_as_soon_as_one_branch_fails(ideal_fleet) -> None:
     slow = {"type": "wait", "name": "slow", "duration_s": 5}
     bad = {
@@ -199,3 +236,10 @@ def test_pause_holds_the_devices_and_resume_goes_on(ideal_fleet) -> None:
     assert result.outcome == "success"
     assert seen["after_pause"] == pytest.approx(seen["paused_at"], abs=2e-3)  # held while paused
     assert ideal_fleet.state("planar_arm").cables[0].length_m < seen["after_pause"] - 0.005  # moved again
+
+
+def test_a_wait_on_a_cable_the_device_lacks_fails_its_step_with_the_cables_it_has(ideal_fleet) -> None:
+    result = MissionEngine(mission(ACTIVATE, _wait_on("thumb")), ideal_fleet).run()
+    assert result.outcome == "failure"
+    rec = result.records("wait")[0]
+    assert rec.status == "failure" and "no cable 'thumb' (cables: left, right)" in rec.message
