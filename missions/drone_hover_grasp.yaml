@@ -28,6 +28,13 @@ scene:
     # 0.5 m thick: the arm presses the lowered barrel onto it, and through a 5 cm pad the barrel tunnelled
     - {kind: box, name: ground, size_m: [3.0, 5.0, 0.5], position_m: [0.0, 3.5, -0.25], fixed: true}
     - {kind: barrel, name: barrel, position_m: [0.0, 3.14, 0.0], quat_wxyz: [0.7071068, 0.0, 0.0, 0.7071068]}
+# Hover points of the whip, local NED: 0.13-0.15 m and 0.20 m south of the handle (north 3.14 m), where
+# the whip caught it on simulated time from a still mount.
+waypoints:
+  hover_14: [3.00, 0.0, -1.06]
+  hover_13: [3.01, 0.0, -1.06]
+  hover_15: [2.99, 0.0, -1.06]
+  hover_20: [2.94, 0.0, -1.06]
 steps:
   - type: activate
     devices: [drone_arm]
@@ -42,13 +49,16 @@ steps:
      tolerance_m: 0.05}
   - {type: drone, name: hover, action: hold, duration_s: 1.0, tolerance_m: 0.3}
   # The whip's catch depends on how the arm swings and where the drone is (a free barrel is also
-  # pushed): straighten the arm (cables back to their zero), let it hang limp and still, (go back
-  # to) the hover point, whip and curl, tighten, and climb the first stage; the grasp counts when the barrel
-  # rose with the drone in that climb (measured in the arm's simulation). Else go back down and
-  # try again.
-  - type: sequence
+  # pushed): straighten the arm (cables back to their zero), let it hang limp and still, go to a
+  # hover point, whip and curl, tighten, and climb the first stage; the grasp counts when the barrel
+  # rose with the drone in that climb (measured in the arm's simulation). Else go back down and try
+  # again from the next hover point: the catch is chaotic in the offset (see `waypoints`), so a
+  # retry from another point that caught on simulated time misses less often together with the last.
+  - type: repeat
     name: grasp the handle
-    retries: 4
+    over: [hover_14, hover_13, hover_15, hover_20, hover_14]
+    var: point
+    until: success
     steps:
       - {type: activate, name: (re)activate the arm, devices: [drone_arm]}   # after a watchdog stop
       - type: cables
@@ -67,8 +77,7 @@ steps:
           - {cable: c2, mode: relaxed}
           - {cable: c3, mode: relaxed}
         hold_s: 1.5
-      - {type: drone, name: back to the hover point, action: goto, position_ned_m: [3.0, 0.0, -1.06],
-         tolerance_m: 0.05}
+      - {type: drone, name: "go to hover point ${point}", action: goto, waypoint: "${point}", tolerance_m: 0.05}
       # the whip catches the handle from 0.13 to 0.15 m south of it (simulated time, a still mount):
       # wait until the drone is within 2.5 cm of the hover point
       - {type: drone, name: wait for the hover point, action: hold, duration_s: 0.0, tolerance_m: 0.025}

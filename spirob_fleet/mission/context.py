@@ -38,6 +38,7 @@ class MissionContext:
     driven: set[str] = field(default_factory=set)
     calibration: Callable[[str], dict[str, Any]] = field(default=lambda device: {})
     drones: dict[str, Any] = field(default_factory=dict)
+    waypoints: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     paused_total_s: float = 0.0
 
     def now_s(self) -> float:
@@ -83,6 +84,15 @@ class MissionContext:
             )
         position = poses[key][0]
         return float(position[0]), float(position[1]), float(position[2])
+
+
+def waypoint_ned_m(ctx: MissionContext, name: str) -> tuple[float, float, float]:
+    """A named waypoint of the mission (local NED, m); MissionError names the known ones."""
+    if name not in ctx.waypoints:
+        raise MissionError(f"waypoint {name!r} is not in the mission's `waypoints` "
+                           f"(known: {', '.join(sorted(ctx.waypoints)) or 'none'})",
+                           hint="add it under `waypoints:` or name one that is there")
+    return ctx.waypoints[name]
 
 
 def polar_in_arm_plane(position_m: tuple[float, float, float]) -> tuple[float, float]:

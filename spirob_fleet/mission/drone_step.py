@@ -14,13 +14,13 @@ from typing import Any
 from spirob_fleet.errors import SpirobError
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
-from spirob_fleet.mission.context import MissionContext, MissionError
+from spirob_fleet.mission.context import MissionContext, MissionError, waypoint_ned_m
 
 DEFAULT_TIMEOUT_S = {"arm": 10.0, "takeoff": 60.0, "goto": 90.0, "yaw": 30.0, "land": 120.0, "rtl": 240.0}
 
 
-def _call(link: Any, step: Any) -> dict[str, Any]:
-    """Run the action on the link (blocking) and return what it measured."""
+def _call(link: Any, step: Any, goto_ned_m: tuple[float, float, float] | None = None) -> dict[str, Any]:
+    """Run the action on the link (blocking) and return what it measured (a goto goes to `goto_ned_m`)."""
     timeout = step.timeout_s or DEFAULT_TIMEOUT_S.get(step.action, 30.0)
     action = step.action
     if action == "arm":
@@ -29,7 +29,7 @@ def _call(link: Any, step: Any) -> dict[str, Any]:
     elif action == "takeoff":
         state = link.takeoff(step.altitude_m, timeout_s=timeout)
     elif action == "goto":
-        n, e, d = step.position_ned_m
+        n, e, d = goto_ned_m if goto_ned_m is not None else step.position_ned_m
         state = link.goto_ned(n, e, d, tolerance_m=step.tolerance_m, timeout_s=timeout)
     elif action == "hold":
         report = link.hold(step.duration_s or 0.0, tolerance_m=step.tolerance_m)
@@ -62,12 +62,16 @@ class DroneBehaviour(Behaviour):
                 f"no MAVLink link to {self.step.device!r}",
                 hint="run the mission with the drone's device file in the devices folder",
             )
+        goto_ned_m = None
+        if self.step.waypoint is not None:
+            goto_ned_m = waypoint_ned_m(ctx, self.step.waypoint)
+            self.measured["waypoint"] = self.step.waypoint
         self.outcome: dict[str, Any] | SpirobError | None = None
         self._done = threading.Event()
 
         def work() -> None:
             try:
-                self.outcome = _call(link, self.step)
+                self.outcome = _call(link, self.step, goto_ned_m)
             except SpirobError as exc:
                 self.outcome = exc
             finally:

@@ -77,7 +77,8 @@ class MissionEngine:
         self.tick_s = tick_s
         self.preflight_timeout_s = preflight_timeout_s
         self.source = source
-        self.ctx = MissionContext(fleet=fleet, observers=list(observers or []), drones=dict(drones or {}))
+        self.ctx = MissionContext(fleet=fleet, observers=list(observers or []), drones=dict(drones or {}),
+                                  waypoints=dict(spec.waypoints))
         if calibration is not None:
             self.ctx.calibration = calibration
         self._lock = threading.Lock()

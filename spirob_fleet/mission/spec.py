@@ -143,13 +143,20 @@ class DroneStep(StepBase):
     action: Literal["arm", "takeoff", "goto", "hold", "yaw", "land", "rtl", "disarm"]
     altitude_m: Length | None = Field(None, gt=0)
     position_ned_m: tuple[Length, Length, Length] | None = None
+    waypoint: str | None = Field(None, description="goto: a name from the mission's `waypoints` (or `${var}` "
+                                                   "in a repeat over their names), not position_ned_m")
     tolerance_m: Length = Field(0.5, gt=0)
     duration_s: Duration | None = Field(None, ge=0)
     yaw_rad: Angle | None = None
 
     @model_validator(mode="after")
     def _arguments(self) -> DroneStep:
-        needs = {"takeoff": "altitude_m", "goto": "position_ned_m", "yaw": "yaw_rad"}.get(self.action)
+        if self.action == "goto":
+            if (self.position_ned_m is None) == (self.waypoint is None):
+                raise ValueError("drone action 'goto' needs one of `position_ned_m` or `waypoint`")
+        elif self.waypoint is not None:
+            raise ValueError(f"`waypoint` is for a goto, not for drone action {self.action!r}")
+        needs = {"takeoff": "altitude_m", "yaw": "yaw_rad"}.get(self.action)
         if needs and getattr(self, needs) is None:
             raise ValueError(f"drone action {self.action!r} needs `{needs}`")
         return self
@@ -324,7 +331,29 @@ class MissionSpec(_Frozen):
     scene: dict[str, list[dict[str, Any]]] = Field(
         default_factory=dict, description="device → objects placed in its simulation (ignored on hardware)"
     )
+    waypoints: dict[str, tuple[Length, Length, Length]] = Field(
+        default_factory=dict, description="named local-NED positions (north, east, down; m) drone go-tos name"
+    )
     steps: list[Step] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _known_waypoints(self) -> MissionSpec:
+        known = ", ".join(sorted(self.waypoints)) or "none"
+
+        def walk(step: Any) -> None:
+            name = getattr(step, "waypoint", None)
+            if isinstance(name, str) and "${" not in name and name not in self.waypoints:
+                raise ValueError(f"step {step.label()!r}: waypoint {name!r} is not in the mission's "
+                                 f"`waypoints` (known: {known})")
+            for child in getattr(step, "steps", None) or []:
+                walk(child)
+            if isinstance(step.on_failure, Recovery):
+                for child in step.on_failure.recover:
+                    walk(child)
+
+        for step in self.steps:
+            walk(step)
+        return self
 
     def devices(self) -> list[str]:
         """Every device the mission names (in its steps and its scene)."""

@@ -115,7 +115,7 @@ def test_the_missions_whip_and_curl_grasp_the_barrel_and_it_rises_with_the_drone
                       if name and name.startswith("climb with the barrel"))
     # the arm's steps: the first activate and the grasp sequence without its drone steps (the mount
     # holds the hover point here), which ends with the tightening
-    grasp = next(s for s in raw["steps"] if s["type"] == "sequence")
+    grasp = next(s for s in raw["steps"] if s.get("name") == "grasp the handle")  # a repeat over hover points
     grasp = {**grasp, "steps": [s for s in grasp["steps"] if s["type"] != "drone"]}
     assert grasp["steps"][-1]["name"] == "tighten the grasp"
     arm_steps = [raw["steps"][0], grasp]

@@ -75,3 +75,28 @@ def test_the_json_schema_knows_every_step_type() -> None:
 def test_every_shipped_mission_file_validates(path: Path) -> None:
     spec = load_mission(path)
     assert spec.devices()
+
+
+def _drone_mission(tmp_path: Path, goto: str, waypoints: str = "") -> Path:
+    path = tmp_path / "fly.yaml"
+    path.write_text(f"name: fly\n{waypoints}steps:\n  - {{type: drone, action: goto, {goto}}}\n")
+    return path
+
+
+def test_a_goto_names_a_waypoint_of_the_mission(tmp_path: Path) -> None:
+    waypoints = "waypoints:\n  hover: [3.0, 0, '-106 cm']\n"
+    spec = load_mission(_drone_mission(tmp_path, "waypoint: hover", waypoints))
+    assert spec.waypoints == {"hover": (3.0, 0.0, -1.06)}
+    assert spec.steps[0].waypoint == "hover"
+
+
+def test_a_waypoint_the_mission_lacks_is_refused_naming_the_known_ones(tmp_path: Path) -> None:
+    expected = r"waypoint 'hoover' is not in the mission's `waypoints` \(known: hover\)"
+    with pytest.raises(ConfigError, match=expected):
+        load_mission(_drone_mission(tmp_path, "waypoint: hoover", "waypoints:\n  hover: [3.0, 0, -1]\n"))
+
+
+@pytest.mark.parametrize("goto", ["tolerance_m: 0.1", "waypoint: a, position_ned_m: [1, 0, -1]"])
+def test_a_goto_takes_exactly_one_of_a_position_or_a_waypoint(tmp_path: Path, goto: str) -> None:
+    with pytest.raises(ConfigError, match="needs one of `position_ned_m` or `waypoint`"):
+        load_mission(_drone_mission(tmp_path, goto, "waypoints:\n  a: [1, 0, -1]\n"))
