@@ -88,6 +88,7 @@ def test_a_target_out_of_reach_is_not_held(fleet: WatchedFleet) -> None:
     record = result.records("whip_curl")[0]
     assert result.outcome == "failure"
     assert record.measured["held"] is False and "not held" in record.message
+    assert record.measured["target_start_m"] == pytest.approx([-0.9, 0.6, 0.6], abs=0.01)  # where it was
 
 
 def test_whip_and_curl_cables_must_differ(fleet: WatchedFleet) -> None:

@@ -61,6 +61,9 @@ class WhipCurlBehaviour(Behaviour):
                                "must be distinct", hint="e.g. whip_cable: 0, curl_cables: [1, 2]")
         self.names = names
         self.target_z0 = self._target_z(ctx)
+        start = self._target_position(ctx)
+        if start is not None:  # where the target was when the whip began (a missed one may have moved it)
+            self.measured["target_start_m"] = [round(v, 4) for v in start]
         state = ctx.fleet.state(device)
         self.start_length_m = state.cables[self.whip].length_m
         self.phase = "pull"
@@ -131,12 +134,16 @@ class WhipCurlBehaviour(Behaviour):
             return None
         return ctx.scene_name(self.step.device, target)
 
-    def _target_z(self, ctx: MissionContext) -> float | None:
+    def _target_position(self, ctx: MissionContext) -> tuple[float, float, float] | None:
         target = self._target(ctx)
         if target is None:
             return None
         poses = ctx.fleet.object_poses(self.step.device)
-        return float(poses[target][0][2]) if target in poses else None
+        return tuple(float(v) for v in poses[target][0]) if target in poses else None  # type: ignore[return-value]
+
+    def _target_z(self, ctx: MissionContext) -> float | None:
+        position = self._target_position(ctx)
+        return None if position is None else position[2]
 
     def _sample_contact(self, ctx: MissionContext) -> None:
         target = self._target(ctx)
