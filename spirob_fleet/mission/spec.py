@@ -9,6 +9,7 @@ by `type`. Quantities take a plain number in the unit of the field's name or a s
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -339,27 +340,17 @@ class MissionSpec(_Frozen):
     @model_validator(mode="after")
     def _known_waypoints(self) -> MissionSpec:
         known = ", ".join(sorted(self.waypoints)) or "none"
-
-        def walk(step: Any) -> None:
+        for step in _every_step(self.steps):
             name = getattr(step, "waypoint", None)
             if isinstance(name, str) and "${" not in name and name not in self.waypoints:
                 raise ValueError(f"step {step.label()!r}: waypoint {name!r} is not in the mission's "
                                  f"`waypoints` (known: {known})")
-            for child in getattr(step, "steps", None) or []:
-                walk(child)
-            if isinstance(step.on_failure, Recovery):
-                for child in step.on_failure.recover:
-                    walk(child)
-
-        for step in self.steps:
-            walk(step)
         return self
 
     def devices(self) -> list[str]:
         """Every device the mission names (in its steps and its scene)."""
         found: set[str] = set(self.scene)
-
-        def walk(step: Any) -> None:
+        for step in _every_step(self.steps):
             for field in ("device", "gripper", "mount"):
                 value = getattr(step, field, None)
                 if isinstance(value, str) and not value.startswith("${"):
@@ -369,15 +360,16 @@ class MissionSpec(_Frozen):
             until = step.until if isinstance(step, WaitStep) else None
             if until is not None and not until.device.startswith("${"):  # a `${var}` is filled in later
                 found.add(until.device)
-            for child in getattr(step, "steps", None) or []:
-                walk(child)
-            if isinstance(step.on_failure, Recovery):
-                for child in step.on_failure.recover:
-                    walk(child)
-
-        for step in self.steps:
-            walk(step)
         return sorted(found)
+
+
+def _every_step(steps: list[Any]) -> Iterator[Any]:
+    """Each step and, depth first, the steps inside it (a composite's and a recovery's)."""
+    for step in steps:
+        yield step
+        yield from _every_step(getattr(step, "steps", None) or [])
+        if isinstance(step.on_failure, Recovery):
+            yield from _every_step(step.on_failure.recover)
 
 
 def load_mission(path: str | Path) -> MissionSpec:
