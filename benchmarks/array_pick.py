@@ -85,11 +85,12 @@ def circle_radius_m(arms: int) -> float:
     return max(MIN_RADIUS_M, arms * ARM_PITCH_M / (2 * math.pi))
 
 
-def fleet_with_arms(arms: int) -> LocalFleet:
-    """The gripper with `arms` arms and the rigid arm (its flange at the sim's arms-down orientation)."""
+def fleet_with_arms(arms: int, radius_m: float | None = None) -> LocalFleet:
+    """The gripper with `arms` arms (on `radius_m`, default circle_radius_m(arms)) and the rigid arm
+    (its flange at the sim's arms-down orientation)."""
     gripper = load_device_file(ROOT / "devices" / "array_gripper.yaml")
-    sim = {**gripper.backends.get("sim", {}), "arms": arms,
-           "circle_radius_m": round(circle_radius_m(arms), 4)}
+    radius_m = circle_radius_m(arms) if radius_m is None else radius_m
+    sim = {**gripper.backends.get("sim", {}), "arms": arms, "circle_radius_m": round(radius_m, 4)}
     gripper = gripper.model_copy(update={"backends": {**gripper.backends, "sim": sim}})
     arm = load_device_file(ROOT / "devices" / "rigid_arm.yaml")
     mount = {**arm.backends["mount_sim"], "home_quat_wxyz": [1.0, 0.0, 0.0, 0.0]}
@@ -145,6 +146,8 @@ def main() -> int:
     ap.add_argument("--arms", type=int, nargs="+", default=[6])
     ap.add_argument("--objects", nargs="+", default=list(OBJECTS), choices=list(OBJECTS))
     ap.add_argument("--trials", type=int, default=5)
+    ap.add_argument("--circle-radius", type=float, default=None,
+                    help="radius of the arms' circle (m) for every arm count, instead of the default rule")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument(
         "--merge", action="store_true", help="update the arm counts run in an existing result file",
@@ -155,7 +158,8 @@ def main() -> int:
     table: dict[str, dict[str, Any]] = {}
     for arms in args.arms:
         rng = np.random.default_rng(args.seed)
-        with fleet_with_arms(arms) as fleet:
+        radius_m = circle_radius_m(arms) if args.circle_radius is None else args.circle_radius
+        with fleet_with_arms(arms, radius_m) as fleet:
             row: dict[str, Any] = {}
             for name in args.objects:
                 row[name] = run_object(fleet, name, args.trials, rng)
@@ -165,7 +169,7 @@ def main() -> int:
                 total = sum(r["successes"] for r in row.values())
                 n = sum(r["trials"] for r in row.values())
                 table[str(arms)] = {"objects": row, "success_rate": total / max(1, n), "trials": n,
-                                    "circle_radius_m": round(circle_radius_m(arms), 4)}
+                                    "circle_radius_m": round(radius_m, 4)}
                 done = name == args.objects[-1] and arms == args.arms[-1]
                 out = write(args, table, complete=done)
     print_table(out["by_arms"])
