@@ -63,6 +63,27 @@ class Behaviour:
         return Status.SUCCESS
 
 
+STEP_DEVICE_FIELDS = ("device", "gripper", "mount")
+"""The fields by which a leaf step names the devices it drives."""
+
+
+def stopped_device(ctx: MissionContext, step: Any) -> str | None:
+    """Why a step cannot go on because a device it drives stopped under it (its agent made it safe and
+    inactive: watchdog, e-stop; or it faulted), or None. Without this check the step would wait out its
+    timeout for telemetry of a device that no longer moves."""
+    for field in STEP_DEVICE_FIELDS:
+        device = getattr(step, field, None)
+        if not isinstance(device, str) or device not in ctx.driven or device in ctx.drones:
+            continue
+        state = ctx.fleet.state(device)
+        lifecycle = getattr(getattr(state, "lifecycle", None), "value", None)
+        if lifecycle in ("inactive", "fault"):
+            fault = getattr(state, "fault", None)
+            return (f"{device} stopped under the step: it is {lifecycle}{f' ({fault})' if fault else ''} "
+                    f"(made safe by its agent: watchdog, e-stop or a fault; see its events)")
+    return None
+
+
 class Guard:
     """One step: its behaviour (fresh for each attempt), timeout, retries and on_failure."""
 
@@ -92,6 +113,10 @@ class Guard:
             if timeout is not None and ctx.now_s() - self.attempt_started_s > timeout:
                 self.inner.message = f"timed out after {timeout:g} s"
                 return self._attempt_failed(ctx, timed_out=True)
+            stopped = stopped_device(ctx, self.step)
+            if stopped is not None:
+                self.inner.message = stopped
+                return self._attempt_failed(ctx)
             status = self.inner.update(ctx)
         except SpirobError as exc:
             if self.inner is None:

@@ -243,3 +243,31 @@ def test_a_wait_on_a_cable_the_device_lacks_fails_its_step_with_the_cables_it_ha
     assert result.outcome == "failure"
     rec = result.records("wait")[0]
     assert rec.status == "failure" and "no cable 'thumb' (cables: left, right)" in rec.message
+
+
+class _StopsTheArmAfterTheTrigger:
+    """Observer: when the `trigger` wait ends, the arm's agent makes it safe (as its watchdog would)."""
+
+    def __init__(self, fleet) -> None:
+        self.fleet = fleet
+
+    def step_started(self, record) -> None:
+        pass
+
+    def step_finished(self, record) -> None:
+        if record.name == "trigger":
+            self.fleet.backends["planar_arm"].deactivate()
+
+    def message(self, text: str) -> None:
+        pass
+
+
+def test_a_device_stopped_under_a_step_fails_it_at_once_not_at_its_timeout(ideal_fleet) -> None:
+    pull = {**_pull(hold="5 s"), "name": "pull", "timeout_s": 30}
+    trigger = {"type": "wait", "name": "trigger", "duration_s": 0.3}
+    spec = mission(ACTIVATE, {"type": "parallel", "steps": [pull, trigger]})
+    result = MissionEngine(spec, ideal_fleet, observers=[_StopsTheArmAfterTheTrigger(ideal_fleet)]).run()
+    assert result.outcome == "failure"
+    rec = result.records("cables")[0]
+    assert "planar_arm stopped under the step: it is inactive" in rec.message
+    assert rec.duration_s < 1.0  # not the 5 s hold, nor the 30 s timeout
