@@ -153,6 +153,9 @@ class LocalFleet:
     def contact_force_n(self, device: str, name: str) -> float:
         return float(self._scene(device, "contact_force_n")(name))
 
+    def body_points(self, device: str) -> list[list[float]]:
+        return [list(map(float, p)) for p in self._scene(device, "body_points")()]
+
     def drive(self, *devices: str) -> None:
         """No watchdog in-process: nothing to keep alive."""
 

@@ -45,6 +45,10 @@ class FleetPort(Protocol):
 
     def contact_force_n(self, device: str, name: str) -> float: ...
 
+    def body_points(self, device: str) -> list[list[float]]:
+        """Simulated devices: world position (m) of each unit's joint, tip first (arms in turn)."""
+        ...
+
     def drive(self, *devices: str) -> None: ...
 
     def release(self, *devices: str) -> None: ...
@@ -126,6 +130,9 @@ class LiveFleet:
 
     def contact_force_n(self, device: str, name: str) -> float:
         return float(self.client.command(device, "contact_force", name=name)["force_n"])
+
+    def body_points(self, device: str) -> list[list[float]]:
+        return [list(map(float, p)) for p in self.client.command(device, "body_points")["value"]]
 
     def drive(self, *devices: str) -> None:
         self.client.drive(*devices)

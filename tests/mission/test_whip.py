@@ -89,6 +89,8 @@ def test_a_target_out_of_reach_is_not_held(fleet: WatchedFleet) -> None:
     assert result.outcome == "failure"
     assert record.measured["held"] is False and "not held" in record.message
     assert record.measured["target_start_m"] == pytest.approx([-0.9, 0.6, 0.6], abs=0.01)  # where it was
+    base, tip = record.measured["arm_base_start_m"], record.measured["arm_tip_start_m"]
+    assert base[2] - tip[2] > 0.85  # the arm (0.9 m between its end joints) hung straight when the whip began
 
 
 def test_whip_and_curl_cables_must_differ(fleet: WatchedFleet) -> None:

@@ -64,6 +64,10 @@ class WhipCurlBehaviour(Behaviour):
         start = self._target_position(ctx)
         if start is not None:  # where the target was when the whip began (a missed one may have moved it)
             self.measured["target_start_m"] = [round(v, 4) for v in start]
+        if ctx.fleet.is_simulated(device):  # and where the arm hung: its base and its tip (a swinging arm)
+            points = ctx.fleet.body_points(device)
+            self.measured["arm_tip_start_m"] = [round(v, 4) for v in points[0]]
+            self.measured["arm_base_start_m"] = [round(v, 4) for v in points[-1]]
         state = ctx.fleet.state(device)
         self.start_length_m = state.cables[self.whip].length_m
         self.phase = "pull"
