@@ -38,7 +38,8 @@ class MissionContext:
     driven: set[str] = field(default_factory=set)
     calibration: Callable[[str], dict[str, Any]] = field(default=lambda device: {})
     drones: dict[str, Any] = field(default_factory=dict)
-    waypoints: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    waypoints: dict[str, Any] = field(default_factory=dict)
+    """name → local-NED (m), or an ObjectWaypoint (offset from a scene object)."""
     paused_total_s: float = 0.0
 
     def now_s(self) -> float:
@@ -92,7 +93,12 @@ def waypoint_ned_m(ctx: MissionContext, name: str) -> tuple[float, float, float]
         raise MissionError(f"waypoint {name!r} is not in the mission's `waypoints` "
                            f"(known: {', '.join(sorted(ctx.waypoints)) or 'none'})",
                            hint="add it under `waypoints:` or name one that is there")
-    return ctx.waypoints[name]
+    waypoint = ctx.waypoints[name]
+    if isinstance(waypoint, tuple):
+        return waypoint
+    east, north, up = ctx.object_position(waypoint.device, waypoint.object)  # the scene is ENU
+    dn, de, dd = waypoint.offset_ned_m
+    return north + dn, east + de, -up + dd
 
 
 def polar_in_arm_plane(position_m: tuple[float, float, float]) -> tuple[float, float]:

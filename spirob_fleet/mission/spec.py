@@ -323,6 +323,15 @@ for _model in (Recovery, SequenceStep, ParallelStep, RepeatStep):
     _model.model_rebuild()
 
 
+class ObjectWaypoint(_Frozen):
+    """A waypoint `offset_ned_m` from where an object is when the go-to starts (its position from the
+    device's scene, or a perception source), e.g. a hover point beside a barrel that a missed whip pushed."""
+
+    device: DEVICE
+    object: str
+    offset_ned_m: tuple[Length, Length, Length]
+
+
 class MissionSpec(_Frozen):
     """A mission file."""
 
@@ -332,8 +341,9 @@ class MissionSpec(_Frozen):
     scene: dict[str, list[dict[str, Any]]] = Field(
         default_factory=dict, description="device → objects placed in its simulation (ignored on hardware)"
     )
-    waypoints: dict[str, tuple[Length, Length, Length]] = Field(
-        default_factory=dict, description="named local-NED positions (north, east, down; m) drone go-tos name"
+    waypoints: dict[str, tuple[Length, Length, Length] | ObjectWaypoint] = Field(
+        default_factory=dict, description="named local-NED positions (north, east, down; m) that drone "
+                                          "go-tos name: fixed, or offset from a scene object"
     )
     steps: list[Step] = Field(min_length=1)
 

@@ -100,3 +100,20 @@ def test_a_waypoint_the_mission_lacks_is_refused_naming_the_known_ones(tmp_path:
 def test_a_goto_takes_exactly_one_of_a_position_or_a_waypoint(tmp_path: Path, goto: str) -> None:
     with pytest.raises(ConfigError, match="needs one of `position_ned_m` or `waypoint`"):
         load_mission(_drone_mission(tmp_path, goto, "waypoints:\n  a: [1, 0, -1]\n"))
+
+
+def test_an_object_waypoint_is_an_offset_from_where_the_object_is_now() -> None:
+    from spirob_fleet.mission.context import MissionContext, waypoint_ned_m
+    from spirob_fleet.mission.local import LocalFleet
+    from spirob_fleet.mission.spec import ObjectWaypoint
+
+    devices = Path(__file__).resolve().parents[2] / "devices"
+    with LocalFleet.from_files([devices / "planar_arm.yaml"], backend="sim") as fleet:
+        name = fleet.add_object("planar_arm", {"kind": "cylinder", "name": "can", "fixed": True,
+                                               "position_m": [0.2, 0.1, 0.05]})
+        ctx = MissionContext(fleet=fleet, waypoints={
+            "beside": ObjectWaypoint(device="planar_arm", object=name, offset_ned_m=(-0.14, 0.0, -1.0)),
+            "fixed": (1.0, 2.0, -3.0)})
+        # the scene is ENU (x east, y north, z up), the waypoint NED: north 0.1-0.14, east 0.2, down -0.05-1
+        assert waypoint_ned_m(ctx, "beside") == pytest.approx((-0.04, 0.2, -1.05), abs=1e-3)
+        assert waypoint_ned_m(ctx, "fixed") == (1.0, 2.0, -3.0)
