@@ -9,11 +9,13 @@
 # hover point is 0.14 m south of the handle and 0.65 m above it (near the geometry of tests/mission/
 # test_whip.py's bar). The barrel's handle bar lies east-west, across the whip.
 # Status (16 Dec 2026, 2-core machine, `spirob-fleet up --only devices/drone.yaml devices/drone_arm.yaml`
-# + this file, 8 runs in a row on one fleet): with the whip retried from four hover points, 6 of 8
-# succeeded end to end in 60-118 s; in 2 runs every whip, from every point, missed (the arm curled shut
-# on nothing, -0.15 m of curl cable, while the barrel stood unmoved: `target_start_m` of each whip).
-# The earlier 8 runs, retried from one point: 5 of 8. A miss is decided by something of the run, not
-# by the hover point; on simulated time the catch came from 0.13-0.15 m and 0.20-0.21 m.
+# + this file, runs in a row on one fleet): with the whip retried from four hover points, 6 of 8
+# succeeded end to end in 60-118 s, a second series 2 of 6 (one point, earlier: 5 of 8). When every
+# retry misses, it is because a missed whip pushed the barrel off the fixed points or left the arm
+# draped over it (whip_curl's target_start_m, arm_tip_start_m). Offsetting the points from the
+# barrel (waypoints `{device: drone_arm, object: barrel, offset_ned_m: [...]}`) and rising clear of
+# it before each retry caught the handle in 8 of 8 runs, but the barrel then slipped in the climb in
+# 3 of them (5 of 8 end to end), so it is not used here yet.
 # The arm's simulation uses pyramidal friction cones (devices/drone_arm.yaml; ~2x faster) and its
 # mount follows the drone's poses tick by tick on their own stamps (backends/mount_path.py).
 # The grasp is measured, not assumed: whip_curl says whether the arm presses on the barrel after the
