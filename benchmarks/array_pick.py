@@ -85,11 +85,10 @@ def circle_radius_m(arms: int) -> float:
     return max(MIN_RADIUS_M, arms * ARM_PITCH_M / (2 * math.pi))
 
 
-def fleet_with_arms(arms: int, radius_m: float | None = None) -> LocalFleet:
-    """The gripper with `arms` arms (on `radius_m`, default circle_radius_m(arms)) and the rigid arm
-    (its flange at the sim's arms-down orientation)."""
+def fleet_with_arms(arms: int, radius_m: float) -> LocalFleet:
+    """The gripper with `arms` arms on a circle of `radius_m` and the rigid arm (its flange at the sim's
+    arms-down orientation)."""
     gripper = load_device_file(ROOT / "devices" / "array_gripper.yaml")
-    radius_m = circle_radius_m(arms) if radius_m is None else radius_m
     sim = {**gripper.backends.get("sim", {}), "arms": arms, "circle_radius_m": round(radius_m, 4)}
     gripper = gripper.model_copy(update={"backends": {**gripper.backends, "sim": sim}})
     arm = load_device_file(ROOT / "devices" / "rigid_arm.yaml")

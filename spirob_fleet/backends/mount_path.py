@@ -51,10 +51,6 @@ class MountPath:
             _, position, quat, _ = self._waypoints[-1]
             self.place(position, quat)
 
-    def pending(self) -> int:
-        """Waypoints still ahead of, or at, the simulation's clock."""
-        return len(self._waypoints)
-
     def pose_at(self, t_s: float) -> tuple[np.ndarray, np.ndarray] | None:
         """The mount's pose at device time `t_s` (None: before the first waypoint, or no path)."""
         points = self._waypoints

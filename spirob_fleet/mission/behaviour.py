@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 from spirob_fleet.errors import SpirobError
 from spirob_fleet.mission.record import StepRecord
+from spirob_fleet.mission.spec import STEP_DEVICE_FIELDS
 
 if TYPE_CHECKING:
     from spirob_fleet.mission.context import MissionContext
@@ -61,10 +62,6 @@ class Behaviour:
         self.message = message
         self.measured.update(measured)
         return Status.SUCCESS
-
-
-STEP_DEVICE_FIELDS = ("device", "gripper", "mount")
-"""The fields by which a leaf step names the devices it drives."""
 
 
 def stopped_device(ctx: MissionContext, step: Any) -> str | None:

@@ -20,6 +20,8 @@ from spirob_fleet.mission.quantities import Angle, Current, Duration, Force, Len
 from spirob_fleet.yamlio import load_yaml_model
 
 DEVICE = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]*$|^\$\{[a-z_]+\}$")]
+STEP_DEVICE_FIELDS = ("device", "gripper", "mount")
+"""The fields by which a step names one device it drives (`devices` names several)."""
 
 
 class _Frozen(BaseModel):
@@ -361,7 +363,7 @@ class MissionSpec(_Frozen):
         """Every device the mission names (in its steps and its scene)."""
         found: set[str] = set(self.scene)
         for step in _every_step(self.steps):
-            for field in ("device", "gripper", "mount"):
+            for field in STEP_DEVICE_FIELDS:
                 value = getattr(step, field, None)
                 if isinstance(value, str) and not value.startswith("${"):
                     found.add(value)

@@ -60,8 +60,8 @@ class WhipCurlBehaviour(Behaviour):
             raise MissionError(f"{device}: whip cable {step.whip_cable!r} and curl cables {step.curl_cables} "
                                "must be distinct", hint="e.g. whip_cable: 0, curl_cables: [1, 2]")
         self.names = names
-        self.target_z0 = self._target_z(ctx)
         start = self._target_position(ctx)
+        self.target_z0 = None if start is None else start[2]
         if start is not None:  # where the target was when the whip began (a missed one may have moved it)
             self.measured["target_start_m"] = [round(v, 4) for v in start]
         if ctx.fleet.is_simulated(device):  # and where the arm hung: its base and its tip (a swinging arm)
@@ -143,7 +143,10 @@ class WhipCurlBehaviour(Behaviour):
         if target is None:
             return None
         poses = ctx.fleet.object_poses(self.step.device)
-        return tuple(float(v) for v in poses[target][0]) if target in poses else None  # type: ignore[return-value]
+        if target not in poses:
+            return None
+        x, y, z = poses[target][0]
+        return float(x), float(y), float(z)
 
     def _target_z(self, ctx: MissionContext) -> float | None:
         position = self._target_position(ctx)
