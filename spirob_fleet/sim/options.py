@@ -28,6 +28,9 @@ class SimOptions(BaseModel):
         "elliptic", description="MuJoCo's friction cone: elliptic (exact) or pyramidal (4 facets; about 2x "
                                 "faster for a curled 3-cable arm in contact)")
     cable_friction_n: float = Field(0.05, ge=0, le=50, description="dry friction of a cable in its holes")
+    solver: Literal["scene", "newton", "pgs"] = Field(
+        "scene", description="MuJoCo's constraint solver: the scene's (PGS for the gripper, for speed; "
+                             "Newton elsewhere), or newton / pgs")
     gravity: bool = True
     model_scale: float | None = Field(None, gt=0, le=1000,
                                       description="geometric scale of the model (micro default 40)")

@@ -54,8 +54,13 @@ POINT_DOWN = (math.cos(-math.pi / 4), 0.0, math.sin(-math.pi / 4), 0.0)
 """Root frame turned so that its −x (base → tip) points down (−z)."""
 
 
-def _new_spec(options: SimOptions, scale: float) -> mujoco.MjSpec:
+SOLVERS = {"newton": mujoco.mjtSolver.mjSOL_NEWTON, "pgs": mujoco.mjtSolver.mjSOL_PGS}
+
+
+def _new_spec(options: SimOptions, scale: float, solver: str = "newton") -> mujoco.MjSpec:
+    """An empty model spec with the options' physics; `solver` is the scene's unless the options name one."""
     spec = mujoco.MjSpec()
+    spec.option.solver = SOLVERS[solver if options.solver == "scene" else options.solver]
     spec.compiler.degree = False
     # Euler integrates joint damping implicitly; the arm has no other velocity-dependent forces, so
     # implicitfast would only add cost
@@ -139,10 +144,13 @@ def hanging(design: Any, options: SimOptions) -> SceneParts:
 def gripper(design: Any, options: SimOptions) -> SceneParts:
     """N 3-cable arms evenly on a circle under a moving mount, cable 0 of each facing outwards."""
     substeps = options.substeps or 1
-    spec = _new_spec(options, 1.0)
     # the two shared spools tie all six arms into one block of the primal (Newton) system, which then
-    # factorises densely (~3 ms a step); the dual PGS solver works on the few cable/contact rows (~0.8 ms)
-    spec.option.solver = mujoco.mjtSolver.mjSOL_PGS
+    # factorises densely (2-3x the cost of a step); the dual PGS solver works on the few cable/contact rows.
+    # Known cost of that choice: with the arms round an object PGS stops at its 100-iteration cap in most
+    # steps of the curl, unconverged (Newton: 1-13 iterations), and single trials differ between the two
+    # (benchmarks/array_hold_probe.py); the pick rates measured the same (array_pick, 6 arms: 3/30 vs 4/30
+    # with `solver: newton`)
+    spec = _new_spec(options, 1.0, solver="pgs")
     start = options.mount_position_m or (0.0, 0.0, design.straight_length_m + 0.05)
     mount = spec.worldbody.add_body(name=MOUNT_NAME, mocap=True, pos=list(start))
     r = options.circle_radius_m

@@ -115,6 +115,24 @@ def test_gripper_outer_group_curls_all_six_arms_outwards():
         group.close()
 
 
+@pytest.mark.parametrize(("option", "solver"), [({}, "mjSOL_PGS"), ({"solver": "newton"}, "mjSOL_NEWTON")])
+def test_the_gripper_solves_with_pgs_unless_its_file_names_a_solver(option, solver):
+    import mujoco
+
+    group = create(gripper_config(arms=1, **option))
+    try:
+        assert group.world.model.opt.solver == getattr(mujoco.mjtSolver, solver)
+    finally:
+        group.close()
+
+
+def test_an_unknown_solver_is_refused_by_name():
+    from spirob_fleet.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="solver"):
+        create(gripper_config(solver="gauss"))
+
+
 def test_objects_fall_rest_and_touch(planar):
     planar.poll(0.0)
     ball = planar.add_object({"kind": "sphere", "name": "ball", "diameter_m": 0.04,
