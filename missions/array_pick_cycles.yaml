@@ -13,8 +13,10 @@
 # centre): just above a tree's or the pot's top, 88 mm above the ball's top. A `repeat` substitutes
 # `${item}` into strings only, so objects with their own grasp height get their own repeat.
 # benchmarks/array_pick.py places and removes a fresh, jittered object for every trial.
-# The cycle's tuning is in the step: open_tension_n, curl_pull_m, curl_ramp_s, curl_time_s, max_lift_m,
-# lift_speed_m_s, hold_rise_fraction, hold_min_tension_n, release_s (defaults: the values used here).
+# The cycle's tuning is in the step: open_tension_n, curl_pull_m, curl_ramp_s, curl_time_s, hold_grasp
+# (tension: the grasping motor keeps pulling with curl_tension_n from the lift on; length: it holds the
+# cable's length), max_lift_m, lift_speed_m_s, hold_rise_fraction, hold_min_tension_n, release_s
+# (defaults: the values used here).
 name: array_pick_cycles
 description: N pick cycles per object with the array gripper; success rate per object
 scene:

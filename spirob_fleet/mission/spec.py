@@ -249,6 +249,9 @@ class ArrayPickStep(StepBase):
     curl_tension_n: Force = Field(45.0, gt=0, description="… unless its tension reaches this (then held)")
     curl_ramp_s: Duration = Field(1.0, gt=0, description="the grasping cable's setpoint ramps over this time")
     curl_time_s: Duration = Field(1.5, gt=0, description="time the curl is given before the lift (with ramp)")
+    hold_grasp: Literal["tension", "length"] = Field(
+        "tension", description="from the lift on, the grasping cable keeps pulling with curl_tension_n, or "
+                               "keeps the length the curl left (the motor holds position)")
     lift_speed_m_s: Speed = Field(0.1, gt=0, description="mount speed while lifting (≤ mount_speed_m_s)")
     hold_rise_fraction: float = Field(0.5, gt=0, le=1.0,
                                       description="held: the object rose this fraction of the mount's lift …")

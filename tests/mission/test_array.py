@@ -98,6 +98,23 @@ def test_the_cycle_follows_its_timing_and_lift_fields() -> None:
     assert phase_s["lift"] < 0.5  # 5 cm at 0.2 m/s, not 15 cm at 0.1 m/s
 
 
+@pytest.mark.parametrize(("hold_grasp", "mode"), [("length", "position"), ("tension", "force")])
+def test_the_grasping_cable_holds_as_the_step_says_through_the_lift(hold_grasp: str, mode: str) -> None:
+    """`hold_grasp: length` puts the grasping motor in position mode at the length the curl reached, so
+    the lift cannot pay cable out; `tension` (the default) keeps it pulling with curl_tension_n."""
+    ball = {"kind": "sphere", "name": "tree", "diameter_m": 0.03, "position_m": [0.3, 0.0, 0.015]}
+    fields = {"grasp_height_m": 0.12, "on_failure": "skip", "curl_ramp_s": 0.3, "curl_time_s": 0.4,
+              "release_s": 0.3, "max_lift_m": 0.05, "lift_speed_m_s": 0.2, "settle_s": 0.2}
+    if hold_grasp != "tension":
+        fields["hold_grasp"] = hold_grasp
+    with gripper_fleet(arms=1) as fleet:
+        result = run(fleet, pick(**fields), scene=[ball])
+    [record] = result.records("array_pick")
+    assert record.measured["hold_grasp_mode"] == mode  # the device's own report during the check
+    if hold_grasp == "length":
+        assert abs(record.measured["lift_grasp_payout_m"]) < 0.002
+
+
 def test_a_curl_shorter_than_its_ramp_is_refused() -> None:
     from pydantic import ValidationError
 

@@ -5,7 +5,8 @@ pulled with `open_tension_n`, which curls every arm outwards and up, out of the 
 *descend* (to `grasp_height_m` above the object, still open), *curl* (the opening group relaxed and
 the grasping group pulled in to `curl_pull_m`, the setpoint ramped over `curl_ramp_s`; its tension
 capped at `curl_tension_n`, after which it is held at that tension: the arms unroll down round the
-object and curl in under and around it, entangling with it), *lift* (the mount up by at most
+object and curl in under and around it, entangling with it; with `hold_grasp: length` the grasping
+cable is then held at the length the curl reached), *lift* (the mount up by at most
 `max_lift_m`, at `lift_speed_m_s`, to `lift_height_m` above where the object was), *check* (after
 `settle_s`: the hold — the object rose by `hold_rise_fraction` of the mount's lift and the grasping
 cable still carries `hold_min_tension_n`), *carry* (to `carry_to_m`, if given),
@@ -161,6 +162,10 @@ class ArrayPickBehaviour(Behaviour):
             raised = self.object_before_lift[2] - self.object_start[2]
             self.measured["curl_raised_object_m"] = round(raised, 4)
             self.mount_before_lift = fleet.state(step.mount).position_m
+            self.grasp_before_lift_m = grasp.length_m
+            if step.hold_grasp == "length":  # no payout while the object's weight pulls the arms open
+                fleet.set_cables(step.gripper, [{"cable": self.grasp, "mode": "position",
+                                                 "setpoint": grasp.length_m}])
             self._done(ctx, "curl")
             self._enter(ctx, "lift")
             return Status.RUNNING
@@ -178,6 +183,10 @@ class ArrayPickBehaviour(Behaviour):
 
     def _check_hold(self, ctx: MissionContext, tension_n: float) -> Status:
         step, fleet = self.step, ctx.fleet
+        gstate = fleet.state(step.gripper)
+        self.measured["hold_grasp_mode"] = str(gstate.modes[self.grasp_i])
+        self.measured["lift_grasp_payout_m"] = round(gstate.cables[self.grasp_i].length_m
+                                                     - self.grasp_before_lift_m, 4)
         obj = ctx.object_position(step.gripper, step.object)
         mount = fleet.state(step.mount).position_m
         mount_rise = mount[2] - self.mount_before_lift[2]
