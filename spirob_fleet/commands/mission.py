@@ -47,8 +47,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     schema.add_argument("--out", type=Path)
     schema.set_defaults(func=_schema)
 
-    for op in ("pause", "resume", "abort", "status"):
-        c = msub.add_parser(op, help=f"{op} the running mission")
+    control_help = {"pause": "pause the running mission", "resume": "resume the paused mission",
+                    "abort": "abort the running mission (its devices to their safe state)",
+                    "status": "show the running mission's state"}
+    for op, text in control_help.items():
+        c = msub.add_parser(op, help=text)
         c.add_argument("--reason", help="why (abort)")
         _add_network(c)
         c.set_defaults(func=_control, op=op)
