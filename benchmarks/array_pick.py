@@ -16,7 +16,8 @@ source would give the object's height): just above a tree's or pot's top, the cu
 its crown or rim; for a ball the flange 88 mm above its top so that the arms' curls form round it.
 
 Run:  .venv/bin/python benchmarks/array_pick.py [--arms 3 4 5 6 7 8] [--objects tree4 ball …]
-                                               [--trials 5] [--merge]
+                                               [--trials 5] [--merge] [--solver newton]
+                                               [--set FIELD=VALUE …]  (pick-step fields)
 Writes benchmarks/results/array_pick.json (with --merge, updates the arm counts it ran) and prints
 the arms × object table. The machine is shared: wall times are under load.
 """
@@ -85,11 +86,12 @@ def circle_radius_m(arms: int) -> float:
     return max(MIN_RADIUS_M, arms * ARM_PITCH_M / (2 * math.pi))
 
 
-def fleet_with_arms(arms: int, radius_m: float) -> LocalFleet:
-    """The gripper with `arms` arms on a circle of `radius_m` and the rigid arm (its flange at the sim's
-    arms-down orientation)."""
+def fleet_with_arms(arms: int, radius_m: float, solver: str = "scene") -> LocalFleet:
+    """The gripper with `arms` arms on a circle of `radius_m` (MuJoCo's `solver`: the scene's by default)
+    and the rigid arm (its flange at the sim's arms-down orientation)."""
     gripper = load_device_file(ROOT / "devices" / "array_gripper.yaml")
-    sim = {**gripper.backends.get("sim", {}), "arms": arms, "circle_radius_m": round(radius_m, 4)}
+    sim = {**gripper.backends.get("sim", {}), "arms": arms, "circle_radius_m": round(radius_m, 4),
+           "solver": solver}
     gripper = gripper.model_copy(update={"backends": {**gripper.backends, "sim": sim}})
     arm = load_device_file(ROOT / "devices" / "rigid_arm.yaml")
     mount = {**arm.backends["mount_sim"], "home_quat_wxyz": [1.0, 0.0, 0.0, 0.0]}
@@ -147,18 +149,28 @@ def main() -> int:
     ap.add_argument("--trials", type=int, default=5)
     ap.add_argument("--circle-radius", type=float, default=None,
                     help="radius of the arms' circle (m) for every arm count, instead of the default rule")
+    ap.add_argument("--set", nargs="+", default=[], metavar="FIELD=VALUE",
+                    help="override fields of the pick step, e.g. curl_pull_m=0.15 hold_grasp=tension")
+    ap.add_argument("--solver", choices=["scene", "newton", "pgs"], default="scene",
+                    help="the gripper's MuJoCo solver (scene: its default, PGS)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument(
         "--merge", action="store_true", help="update the arm counts run in an existing result file",
     )
     ap.add_argument("--out", type=Path, default=RESULT)
     args = ap.parse_args()
+    try:
+        PICK.update(step_overrides(args.set))
+        probe_step = {**PICK, "object": "o", "grasp_height_m": 0.1}
+        MissionSpec.model_validate({"name": "check", "steps": [probe_step]})
+    except ValueError as exc:  # pydantic's ValidationError is a ValueError: names the bad field
+        ap.error(str(exc))
 
     table: dict[str, dict[str, Any]] = {}
     for arms in args.arms:
         rng = np.random.default_rng(args.seed)
         radius_m = circle_radius_m(arms) if args.circle_radius is None else args.circle_radius
-        with fleet_with_arms(arms, radius_m) as fleet:
+        with fleet_with_arms(arms, radius_m, args.solver) as fleet:
             row: dict[str, Any] = {}
             for name in args.objects:
                 row[name] = run_object(fleet, name, args.trials, rng)
@@ -176,6 +188,20 @@ def main() -> int:
     return 0
 
 
+def step_overrides(pairs: list[str]) -> dict[str, Any]:
+    """`FIELD=VALUE` pairs as step fields (numbers as floats); the mission spec validates them."""
+    out: dict[str, Any] = {}
+    for pair in pairs:
+        field, sep, value = pair.partition("=")
+        if not sep or not field:
+            raise ValueError(f"--set wants FIELD=VALUE, got {pair!r}")
+        try:
+            out[field] = float(value)
+        except ValueError:
+            out[field] = value
+    return out
+
+
 def write(args: argparse.Namespace, table: dict[str, Any], complete: bool) -> dict[str, Any]:
     """Write the result file after every object (a run cut short keeps what it measured); with --merge,
     the arm counts already in the file (e.g. from a run in parallel) are kept unless run here."""
@@ -190,6 +216,7 @@ def write(args: argparse.Namespace, table: dict[str, Any], complete: bool) -> di
         "benchmark": "array_pick",
         "what": "array gripper pick cycles in MuJoCo through the mission engine (array_pick step)",
         "pick_step": PICK,
+        "solver": args.solver,
         "objects": OBJECTS,
         "jitter_m": JITTER_M,
         "seed": args.seed,

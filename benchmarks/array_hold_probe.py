@@ -1,0 +1,192 @@
+"""How the simulated 6-arm gripper holds a tennis ball after the curl, and how it loses it on the lift.
+
+Why: the array pick (benchmarks/array_pick.py) dropped compact objects on the lift. This probe runs
+the pick cycle's own motions straight on the gripper (open with the outer group, descend to the
+cycle's grasp height, uncurl with the inner group on a position ramp capped at `curl_tension_n`,
+then hold) and measures, per jittered trial:
+
+- `solver_at_cap_fraction`: of the steps sampled during the curl (one per 10 ms), the share where the
+  constraint solver stopped at its iteration limit (unconverged);
+- `scooped_m`: how far the curl lifted the object off the table;
+- `static_sag_m`: how far it sank while the gripper stood still for STATIC_S;
+- `contacts`: where the arms touch it at rest — per contact its height above the object's centre
+  (negative: below the equator), its horizontal distance from the object's vertical axis, and the
+  normal and friction force (contacts under the centre and inside the radius carry it from below);
+- `lost_at_mount_rise_m`: how far the mount had risen when the object first lagged LOST_BELOW_M
+  behind it (None: never, or the curl did not lift it);
+- `lift_rise_m`, `held` (it rose by half the mount's lift, array_pick's check);
+- `grasp_cable_payout_m`: how much the grasping cable paid out during the lift.
+
+Variants: `--solver` the dual PGS solver (the gripper scene's) or MuJoCo's Newton solver, set on the
+compiled model; `--hold` the grasping cable during the lift:
+in force mode at the curl tension (`force`), its length held (`lock`, the motor in position mode:
+array_pick's `hold_grasp: length`), or tightened to TIGHT_N in force mode first (`tight60`).
+
+Run:  .venv/bin/python benchmarks/array_hold_probe.py [--objects tennis_ball] [--trials 3]
+                                                     [--solver pgs newton] [--hold force lock tight60]
+Writes benchmarks/results/array_hold_probe.json and prints a line per trial.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("array_scoop_probe",
+                                               ROOT / "benchmarks" / "array_scoop_probe.py")
+assert _spec is not None and _spec.loader is not None
+scoop_probe = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(scoop_probe)
+
+RESULT = ROOT / "benchmarks" / "results" / "array_hold_probe.json"
+GRASP_HEIGHT_M = {"tennis_ball": 0.12, "small_ball": 0.11, "box": 0.11, "plush": 0.13}
+"""The mount's flange above the object's pose origin at the curl: benchmarks/array_pick.py's."""
+OPEN_TENSION_N, CURL_TENSION_N, CURL_PULL_M, CURL_RAMP_S, CURL_TIME_S = 10.0, 30.0, 0.03, 1.0, 1.5
+"""The array_pick step's values in benchmarks/array_pick.py (its defaults, curl_tension_n 30 N)."""
+SOLVERS = {"pgs": mujoco.mjtSolver.mjSOL_PGS, "newton": mujoco.mjtSolver.mjSOL_NEWTON}
+STATIC_S = 2.0
+LIFT_M, LIFT_SPEED_M_S, SAMPLE_S = 0.15, 0.05, 0.05
+TIGHT_N = 60.0
+LOST_BELOW_M = 0.03
+"""The object counts as lost once it is this far below where it would be had it followed the mount."""
+
+
+def contacts_on(group: Any, body_name: str) -> list[dict[str, float]]:
+    """The arms' contacts on one object: position relative to its centre, normal and friction force."""
+    model, data = group.world.model, group.world.data
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body_name)
+    centre = data.xpos[body]
+    force = np.zeros(6)
+    rows = []
+    for i in range(data.ncon):
+        con = data.contact[i]
+        b1, b2 = int(model.geom_bodyid[con.geom1]), int(model.geom_bodyid[con.geom2])
+        if body not in (b1, b2) or 0 in (b1, b2):  # the object's contacts, not with the table (world)
+            continue
+        mujoco.mj_contactForce(model, data, i, force)
+        rel = con.pos - centre
+        rows.append({"dz_m": round(float(rel[2]), 4), "r_m": round(float(math.hypot(rel[0], rel[1])), 4),
+                     "normal_n": round(float(force[0]), 3),
+                     "friction_n": round(float(math.hypot(force[1], force[2])), 3)})
+    return rows
+
+
+def trial(name: str, rng: np.random.Generator, solver: str, hold: str) -> dict[str, Any]:
+    """One jittered curl-hold-lift of a fresh object."""
+    spec, z0, top = scoop_probe.OBJECTS[name]
+    dx, dy = rng.uniform(-scoop_probe.JITTER_M, scoop_probe.JITTER_M, 2)
+    yaw = rng.uniform(0, 2 * math.pi)
+    x, y = scoop_probe.PICK_AT[0] + dx, scoop_probe.PICK_AT[1] + dy
+    group = scoop_probe.gripper()
+    try:
+        group.add_object({**spec, "name": "obj", "position_m": [x, y, z0],
+                          "quat_wxyz": [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]})
+        group.world.model.opt.solver = SOLVERS[solver]
+        p = scoop_probe.Probe(group, (x, y, top + 0.35))
+        p.cables(inner=("relaxed", 0.0), outer=("force", OPEN_TENSION_N))  # open for the approach
+        p.run(1.5)
+        flange = z0 + GRASP_HEIGHT_M[name]
+        p.run((top + 0.35 - flange) / 0.25 + 0.5, flange, 0.25)
+        p.cables(outer=("relaxed", 0.0))
+        start_m = min(0.045, p.state.cables[1].length_m)
+        capped = False
+        at_cap = 0
+        for k in range(round(CURL_TIME_S / scoop_probe.TICK_S)):
+            if not capped and p.state.cables[1].tension_n >= CURL_TENSION_N:
+                p.cables(inner=("force", CURL_TENSION_N))
+                capped = True
+            elif not capped:
+                ramp = min(1.0, (k + 1) * scoop_probe.TICK_S / CURL_RAMP_S)
+                p.cables(inner=("position", start_m + (-CURL_PULL_M - start_m) * ramp))
+            p.tick()
+            at_cap += int(group.world.data.solver_niter[0]) >= group.world.model.opt.iterations
+        if not capped:
+            p.cables(inner=("force", CURL_TENSION_N))
+        p.run(0.5)
+        curled_z = group.object_poses()["obj"][0][2]
+        p.run(STATIC_S)
+        rest_z = group.object_poses()["obj"][0][2]
+        contacts = contacts_on(group, "obj")
+        if hold == "tight60":
+            p.cables(inner=("force", TIGHT_N))
+            p.run(0.5)
+        if hold == "lock":
+            p.cables(inner=("position", p.state.cables[1].length_m))
+            p.run(0.3)
+        before_z, mount0, cable0 = group.object_poses()["obj"][0][2], p.mount[2], p.state.cables[1].length_m
+        lost_at = None
+        for _ in range(round((LIFT_M / LIFT_SPEED_M_S + 0.5) / SAMPLE_S)):
+            p.run(SAMPLE_S, mount0 + LIFT_M, LIFT_SPEED_M_S)
+            rise = p.mount[2] - mount0
+            z = group.object_poses()["obj"][0][2]
+            if lost_at is None and curled_z - z0 > LOST_BELOW_M and z < before_z + rise - LOST_BELOW_M:
+                lost_at = round(rise, 3)
+        after_z = group.object_poses()["obj"][0][2]
+        payout = p.state.cables[1].length_m - cable0
+    finally:
+        group.close()
+    return {"solver_at_cap_fraction": round(at_cap / round(CURL_TIME_S / scoop_probe.TICK_S), 3),
+            "scooped_m": round(curled_z - z0, 4), "static_sag_m": round(curled_z - rest_z, 4),
+            "contacts": contacts, "lost_at_mount_rise_m": lost_at,
+            "lift_rise_m": round(after_z - before_z, 4), "held": bool(after_z - before_z >= 0.5 * LIFT_M),
+            "grasp_cable_payout_m": round(payout, 4)}
+
+
+def main() -> int:
+    """Run the trials, print them, write the JSON."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--objects", nargs="+", default=["tennis_ball"], choices=list(GRASP_HEIGHT_M))
+    ap.add_argument("--solver", nargs="+", default=["pgs", "newton"], choices=["pgs", "newton"])
+    holds = ["force", "lock", "tight60"]
+    ap.add_argument("--hold", nargs="+", default=holds, choices=holds)
+    ap.add_argument("--trials", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--out", type=Path, default=RESULT)
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the variants of an existing result file that are not run here")
+    args = ap.parse_args()
+    rows: dict[str, dict[str, Any]] = {}
+    if args.merge and args.out.exists():
+        rows = json.loads(args.out.read_text()).get("by_variant", {})
+    for variant in [f"{solver}/{hold}" for solver in args.solver for hold in args.hold]:
+        solver, hold = variant.split("/")
+        for name in args.objects:
+            rng = np.random.default_rng(args.seed)
+            started = time.perf_counter()
+            trials = []
+            for k in range(args.trials):
+                t = trial(name, rng, solver, hold)
+                trials.append(t)
+                below = [c for c in t["contacts"] if c["dz_m"] < 0]
+                print(f"{variant:14s} {name} #{k}: scooped {t['scooped_m'] * 1000:.0f} mm, static sag "
+                      f"{t['static_sag_m'] * 1000:.1f} mm, {len(t['contacts'])} contacts "
+                      f"({len(below)} below the centre, at r {sorted(c['r_m'] for c in below)} m), lost at "
+                      f"mount +{t['lost_at_mount_rise_m']} m, held {t['held']}, cable payout "
+                      f"{t['grasp_cable_payout_m'] * 1000:.1f} mm, solver at its cap "
+                      f"{100 * t['solver_at_cap_fraction']:.0f} % of the curl", flush=True)
+            rows.setdefault(variant, {})[name] = {  # replaces this variant's row of a merged file
+                "held": sum(t["held"] for t in trials), "trials": len(trials), "picks": trials,
+                "wall_s": round(time.perf_counter() - started, 1)}
+    out = {"benchmark": "array_hold_probe", "curl_tension_n": CURL_TENSION_N, "static_s": STATIC_S,
+           "lift_m": LIFT_M, "lift_speed_m_s": LIFT_SPEED_M_S, "tight_n": TIGHT_N,
+           "jitter_m": scoop_probe.JITTER_M, "seed": args.seed,
+           "machine": {"python": platform.python_version()}, "by_variant": rows}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
