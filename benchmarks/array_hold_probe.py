@@ -182,9 +182,7 @@ def main() -> int:
            "lift_m": LIFT_M, "lift_speed_m_s": LIFT_SPEED_M_S, "tight_n": TIGHT_N,
            "jitter_m": scoop_probe.JITTER_M, "seed": args.seed,
            "machine": {"python": platform.python_version()}, "by_variant": rows}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    scoop_probe.write_result(args.out, out)
     return 0
 
 

@@ -169,10 +169,15 @@ def main() -> int:
            "settle_s": args.settle,
            "lift_m": LIFT_M, "lift_speed_m_s": LIFT_SPEED_M_S, "jitter_m": JITTER_M, "seed": args.seed,
            "machine": {"python": platform.python_version()}, "by_mount_speed_m_s": rows}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {args.out}")
+    write_result(args.out, out)
     return 0
+
+
+def write_result(path: Path, out: dict[str, Any]) -> None:
+    """Write a probe's figures as JSON and say where."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":
