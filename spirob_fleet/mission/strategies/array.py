@@ -173,7 +173,7 @@ class ArrayPickBehaviour(Behaviour):
             if t < step.settle_s:
                 return Status.RUNNING
             self._done(ctx, "check")
-            return self._check_hold(ctx, grasp.tension_n)
+            return self._check_hold(ctx, gstate)
         if phase == "release":
             if t < step.release_s:
                 return Status.RUNNING
@@ -181,12 +181,12 @@ class ArrayPickBehaviour(Behaviour):
             return self._after_release(ctx, gstate)
         return Status.RUNNING
 
-    def _check_hold(self, ctx: MissionContext, tension_n: float) -> Status:
+    def _check_hold(self, ctx: MissionContext, gstate: Any) -> Status:
         step, fleet = self.step, ctx.fleet
-        gstate = fleet.state(step.gripper)
+        grasp = gstate.cables[self.grasp_i]
+        tension_n = grasp.tension_n
         self.measured["hold_grasp_mode"] = str(gstate.modes[self.grasp_i])
-        self.measured["lift_grasp_payout_m"] = round(gstate.cables[self.grasp_i].length_m
-                                                     - self.grasp_before_lift_m, 4)
+        self.measured["lift_grasp_payout_m"] = round(grasp.length_m - self.grasp_before_lift_m, 4)
         obj = ctx.object_position(step.gripper, step.object)
         mount = fleet.state(step.mount).position_m
         mount_rise = mount[2] - self.mount_before_lift[2]
