@@ -43,18 +43,33 @@ import mujoco
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("array_scoop_probe",
-                                               ROOT / "benchmarks" / "array_scoop_probe.py")
-assert _spec is not None and _spec.loader is not None
-scoop_probe = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(scoop_probe)
+
+
+def _benchmark(name: str) -> Any:
+    """A sibling benchmark script, loaded as a module (benchmarks/ is not a package)."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+scoop_probe = _benchmark("array_scoop_probe")  # puts the project root on sys.path
+array_pick = _benchmark("array_pick")
+
+from spirob_fleet.mission.spec import ArrayPickStep  # noqa: E402
+from spirob_fleet.mission.strategies.array import CURL_START_MAX_M  # noqa: E402
+from spirob_fleet.sim.scenes import SOLVERS  # noqa: E402
 
 RESULT = ROOT / "benchmarks" / "results" / "array_hold_probe.json"
-GRASP_HEIGHT_M = {"tennis_ball": 0.12, "small_ball": 0.11, "box": 0.11, "plush": 0.13}
+PROBED = ("tennis_ball", "small_ball", "box", "plush")
+GRASP_HEIGHT_M = {name: array_pick.OBJECTS[name]["grasp_height_m"] for name in PROBED}
 """The mount's flange above the object's pose origin at the curl: benchmarks/array_pick.py's."""
-OPEN_TENSION_N, CURL_TENSION_N, CURL_PULL_M, CURL_RAMP_S, CURL_TIME_S = 10.0, 30.0, 0.03, 1.0, 1.5
-"""The array_pick step's values in benchmarks/array_pick.py (its defaults, curl_tension_n 30 N)."""
-SOLVERS = {"pgs": mujoco.mjtSolver.mjSOL_PGS, "newton": mujoco.mjtSolver.mjSOL_NEWTON}
+_STEP = ArrayPickStep.model_fields
+OPEN_TENSION_N, CURL_PULL_M, CURL_RAMP_S, CURL_TIME_S = (
+    _STEP[f].default for f in ("open_tension_n", "curl_pull_m", "curl_ramp_s", "curl_time_s"))
+CURL_TENSION_N = array_pick.PICK["curl_tension_n"]
+"""The array_pick step's values in benchmarks/array_pick.py: its defaults and that benchmark's tension."""
 STATIC_S = 2.0
 LIFT_M, LIFT_SPEED_M_S, SAMPLE_S = 0.15, 0.05, 0.05
 TIGHT_N = 60.0
@@ -99,10 +114,10 @@ def trial(name: str, rng: np.random.Generator, solver: str, hold: str) -> dict[s
         flange = z0 + GRASP_HEIGHT_M[name]
         p.run((top + 0.35 - flange) / 0.25 + 0.5, flange, 0.25)
         p.cables(outer=("relaxed", 0.0))
-        start_m = min(0.045, p.state.cables[1].length_m)
+        start_m = min(CURL_START_MAX_M, p.state.cables[1].length_m)
         capped = False
-        at_cap = 0
-        for k in range(round(CURL_TIME_S / scoop_probe.TICK_S)):
+        at_cap, curl_ticks = 0, round(CURL_TIME_S / scoop_probe.TICK_S)
+        for k in range(curl_ticks):
             if not capped and p.state.cables[1].tension_n >= CURL_TENSION_N:
                 p.cables(inner=("force", CURL_TENSION_N))
                 capped = True
@@ -136,7 +151,7 @@ def trial(name: str, rng: np.random.Generator, solver: str, hold: str) -> dict[s
         payout = p.state.cables[1].length_m - cable0
     finally:
         group.close()
-    return {"solver_at_cap_fraction": round(at_cap / round(CURL_TIME_S / scoop_probe.TICK_S), 3),
+    return {"solver_at_cap_fraction": round(at_cap / curl_ticks, 3),
             "scooped_m": round(curled_z - z0, 4), "static_sag_m": round(curled_z - rest_z, 4),
             "contacts": contacts, "lost_at_mount_rise_m": lost_at,
             "lift_rise_m": round(after_z - before_z, 4), "held": bool(after_z - before_z >= 0.5 * LIFT_M),
