@@ -59,6 +59,7 @@ array_pick = _benchmark("array_pick")
 
 from spirob_fleet.mission.spec import ArrayPickStep  # noqa: E402
 from spirob_fleet.mission.strategies.array import CURL_START_MAX_M  # noqa: E402
+from spirob_fleet.provenance import write_result  # noqa: E402
 from spirob_fleet.sim.scenes import SOLVERS  # noqa: E402
 
 RESULT = ROOT / "benchmarks" / "results" / "array_hold_probe.json"
@@ -197,7 +198,7 @@ def main() -> int:
            "lift_m": LIFT_M, "lift_speed_m_s": LIFT_SPEED_M_S, "tight_n": TIGHT_N,
            "jitter_m": scoop_probe.JITTER_M, "seed": args.seed,
            "machine": {"python": platform.python_version()}, "by_variant": rows}
-    scoop_probe.write_result(args.out, out)
+    write_result(args.out, out)
     return 0
 
 

@@ -44,6 +44,7 @@ from spirob_fleet.device_config import load_device_file  # noqa: E402
 from spirob_fleet.mission.engine import MissionEngine  # noqa: E402
 from spirob_fleet.mission.local import LocalFleet  # noqa: E402
 from spirob_fleet.mission.spec import MissionSpec  # noqa: E402
+from spirob_fleet.provenance import write_result  # noqa: E402
 
 RESULT = ROOT / "benchmarks" / "results" / "array_pick.json"
 PICK_AT = (0.3, 0.0)
@@ -226,7 +227,7 @@ def write(args: argparse.Namespace, table: dict[str, Any], complete: bool) -> di
         "by_arms": dict(sorted(merged.items(), key=lambda kv: int(kv[0]))),
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(out, indent=1) + "\n")
+    write_result(args.out, out)
     return out
 
 

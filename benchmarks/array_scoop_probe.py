@@ -19,7 +19,6 @@ Writes benchmarks/results/array_scoop_probe.json and prints held/trials per obje
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import platform
 import sys
@@ -36,6 +35,7 @@ sys.path.insert(0, str(ROOT))
 from spirob_fleet.backends.sim import SimCableGroup, create  # noqa: E402
 from spirob_fleet.cable.models import CableCommand, CableMode  # noqa: E402
 from spirob_fleet.device_config import load_device_file  # noqa: E402
+from spirob_fleet.provenance import write_result  # noqa: E402
 
 RESULT = ROOT / "benchmarks" / "results" / "array_scoop_probe.json"
 TICK_S = 0.01
@@ -171,13 +171,6 @@ def main() -> int:
            "machine": {"python": platform.python_version()}, "by_mount_speed_m_s": rows}
     write_result(args.out, out)
     return 0
-
-
-def write_result(path: Path, out: dict[str, Any]) -> None:
-    """Write a probe's figures as JSON and say where."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(out, indent=1) + "\n")
-    print(f"wrote {path}")
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ from spirob_fleet.cable.models import CableMode, CableReading, GroupState, Lifec
 from spirob_fleet.fleet import codec  # noqa: E402
 from spirob_fleet.fleet.client import FleetClient  # noqa: E402
 from spirob_fleet.fleet.network import FleetNetwork, ZenohMode, open_session  # noqa: E402
+from spirob_fleet.provenance import write_result  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results" / "fleet_latency.json"
 BARE_KEY = "bench/bare/cmd"
@@ -344,7 +345,7 @@ def main() -> int:
         "liveliness_loss_below_100_ms": lv["max_ms"] < 100.0,
     }
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    write_result(RESULTS, results, indent=2)
     print(f"codec (2 cables): struct {results['codec']['struct']}  json {results['codec']['json']}")
     print("round trip (ms)          p50      p99      max")
     for k in ("bare", "keepalive", "cables"):

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import math
 import os
 import platform
@@ -51,6 +50,7 @@ from spirob_fleet.cable.models import (
 )
 from spirob_fleet.device_config import load_device_file
 from spirob_fleet.fleet import codec
+from spirob_fleet.provenance import write_result
 from spirob_fleet.recording.device import FLUSH_INTERVAL_S
 from spirob_fleet.recording.recorder import DeviceRecorder, MissionRecorder
 from spirob_fleet.recording.runs import Run
@@ -332,7 +332,7 @@ def main() -> int:
                 "logs_show": show["show_cli_s"] < 10.0, "logs_show_cpu": show["show_cli_cpu_s"] < 10.0},
     }
     RESULT.parent.mkdir(parents=True, exist_ok=True)
-    RESULT.write_text(json.dumps(result, indent=2) + "\n")
+    write_result(RESULT, result, indent=2)
     for label, a in (("DeviceAgent", agent), ("bare loop", over)):
         m = a["median"]
         print(f"\n{label} at 1 kHz (block medians): process {m['without']['process_us']:.1f} -> "

@@ -35,6 +35,7 @@ from spirob_fleet.fleet.network import FleetNetwork, ZenohMode, open_session  # 
 from spirob_fleet.mission.live import run_mission_live  # noqa: E402
 from spirob_fleet.mission.observers import ProgressPrinter  # noqa: E402
 from spirob_fleet.mission.spec import MissionSpec  # noqa: E402
+from spirob_fleet.provenance import write_result  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results" / "mission_abort.json"
 DEVICES = ROOT / "devices"
@@ -142,7 +143,7 @@ def main() -> int:
         "per_trial": trials,
     }
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    write_result(RESULTS, results, indent=2)
     print(f"{len(clean)}/{len(trials)} clean aborts (mission aborted, rigid_arm lost, planar_arm made safe)")
     print(f"kill → mission end:        {results['kill_to_mission_end']}")
     print(f"kill → safe state in telemetry: {results['kill_to_safe_state_seen']}")

@@ -21,7 +21,6 @@ _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import os  # noqa: E402
 import platform  # noqa: E402
 import time  # noqa: E402
@@ -35,6 +34,7 @@ sys.path.insert(0, str(ROOT))
 from spirob_fleet.backends.sim import create  # noqa: E402
 from spirob_fleet.cable import CableCommand, CableMode  # noqa: E402
 from spirob_fleet.device_config import load_device_file  # noqa: E402
+from spirob_fleet.provenance import write_result  # noqa: E402
 
 DEVICES = ("planar_arm", "drone_arm", "array_gripper", "micro_gripper")
 RESULT = ROOT / "benchmarks" / "results" / "sim_speed.json"
@@ -180,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
         "devices": results,
     }
     RESULT.parent.mkdir(parents=True, exist_ok=True)
-    RESULT.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    write_result(RESULT, out, indent=2)
     print(f"wrote {RESULT.relative_to(ROOT)}")
     return 0
 

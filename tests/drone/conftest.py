@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.readiness import log_contains, wait_for
+
 os.environ.setdefault("MAVLINK20", "1")
 
 
@@ -32,14 +34,9 @@ class SimProcess:
     log_path: Path
 
     def wait_ready(self, timeout_s: float = 20.0) -> None:
-        """Block until the sim has printed its start line (its socket is bound by then)."""
-        import time
-
-        deadline = time.monotonic() + timeout_s
-        while "vehicle sim" not in self.log():
-            if self.proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"vehicle sim did not start: {self.log()}")
-            time.sleep(0.05)
+        """Block until the sim has printed its start line (its socket is bound by then); NotReady if not."""
+        wait_for(log_contains(self.log_path, "vehicle sim"), f"the vehicle sim on {self.listen}", timeout_s,
+                 proc=self.proc, log_path=self.log_path)
 
     def log(self) -> str:
         """Everything the sim wrote to stderr so far."""

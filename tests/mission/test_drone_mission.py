@@ -24,6 +24,7 @@ import pytest
 from spirob_fleet.errors import SceneError
 from spirob_fleet.mission.strategies.lift_check import lift_evidence
 from spirob_fleet.sim.objects import parse_object, volume_m3
+from tests.readiness import tcp_listening, wait_for
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = ROOT / "missions" / "drone_hover_grasp.yaml"
@@ -167,13 +168,15 @@ def live_fleet(tmp_path: Path, tcp_port: int, udp_port: int) -> Iterator[tuple[s
     logs.mkdir()
     procs: list[subprocess.Popen] = []
 
-    def start(name: str, *args: str) -> None:
+    def start(name: str, *args: str) -> subprocess.Popen:
         out = (logs / f"{name}.log").open("w")
         procs.append(subprocess.Popen([*CLI, *args], stdout=out, stderr=subprocess.STDOUT, cwd=ROOT))
+        return procs[-1]
 
     try:
-        start("router", "router", "--listen", endpoint)
-        time.sleep(0.5)
+        router = start("router", "router", "--listen", endpoint)
+        wait_for(tcp_listening(endpoint), f"the router on {endpoint}", proc=router,
+                 log_path=logs / "router.log")
         start("agent", "agent", str(devices / "drone_arm.yaml"), "--connect", endpoint)
         drone_args = ("--device", str(devices / "drone.yaml"), "--zenoh-connect", endpoint)
         start("vehicle", "drone", "sim", *drone_args)
