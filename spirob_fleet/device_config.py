@@ -13,6 +13,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from spirob_fleet.cable.models import CableInfo, CableLimits, GroupInfo, SafeAction
+from spirob_fleet.drivetrain import LoopGains, Transmission
 from spirob_fleet.motors import MOTORS
 from spirob_fleet.yamlio import load_yaml_model
 
@@ -42,6 +43,12 @@ class CableBinding(_Frozen):
     limits: CableLimits = CableLimits()
     group: str | None = Field(None, description="array gripper: 'outer' (curls) or 'inner' (uncurls)")
 
+    def transmission(self) -> Transmission:
+        """Motor ↔ cable for this cable (only for a cable with a motor)."""
+        if self.motor is None:
+            raise ValueError(f"cable {self.name!r} has no motor")
+        return Transmission.of(self.motor, self.spool_radius_m, self.direction)
+
 
 class DeviceConfig(_Frozen):
     """A device: its kind, design, cables, limits, mount and backend."""
@@ -58,6 +65,8 @@ class DeviceConfig(_Frozen):
     watchdog_s: float = Field(0.5, gt=0, le=60)
     telemetry_hz: float = Field(200.0, gt=0, le=1000)
     mount: str | None = Field(None, pattern=NAME_PATTERN)
+    loop: LoopGains = Field(default_factory=LoopGains,
+                            description="the cable loops' tuning, the same in the sim and on the motors")
 
     @model_validator(mode="after")
     def _consistent(self) -> DeviceConfig:

@@ -6,9 +6,11 @@ frame per frame id (up to 4 motors each). The owner's `poll` only reads the late
 silent for `feedback_timeout_s` puts the device in fault, naming the motor; once every motor
 answers again the fault can be reset.
 
-Cable units: length_m = -direction · r · θ_out from the angle at start-up (0 there; pulling in
-shortens), speed likewise, tension_n = direction · K_t · I / r (the torque the motor applies, so it
-includes friction and spool inertia, as the paper's current-based contact sensing does).
+Cable units come through each cable's transmission (spirob_fleet.drivetrain.transmission), and the
+loops are the drivetrain's CableLoop with the device file's `loop` gains, the code the simulation
+runs: length_m = -direction · r · θ_out, tension_n = direction · K_t · I / r (the torque the motor
+applies, so it includes friction and spool inertia, as the paper's current-based contact sensing
+does).
 
 Without hardware: `backends.dji_can: {interface: virtual, channel: demo, emulate: true}` runs our
 motor emulator (spirob_fleet.backends.motor_emulator) on the virtual bus in the same process, so
@@ -39,15 +41,13 @@ from spirob_fleet.backends.dji_protocol import (
     feedback_raw_to_current,
     spec_of,
 )
-from spirob_fleet.backends.loops import CableLoop, LoopGains
 from spirob_fleet.backends.motor_emulator import CableLoad, MotorEmulator
 from spirob_fleet.cable.group import CableGroupBase
 from spirob_fleet.cable.models import CableMode, CableReading, Lifecycle, SafeAction
 from spirob_fleet.device_config import DeviceConfig
+from spirob_fleet.drivetrain import CableLoop, Transmission
 from spirob_fleet.errors import ConfigError, DeviceFault
-from spirob_fleet.motors import ENCODER_TICKS, MotorSpec
 
-TWO_PI = 2.0 * math.pi
 COOL_MARGIN_C = 5.0
 """A motor faulted for heat can be reset once this much below its limit."""
 
@@ -63,8 +63,6 @@ class DjiCanOptions(BaseModel):
     feedback_timeout_s: float = Field(0.05, gt=0, le=5, description="a motor silent this long → fault")
     loop_hz: float = Field(1000.0, ge=50, le=2000, description="control loop and command rate")
     startup_timeout_s: float = Field(1.0, gt=0, le=30, description="wait for every motor's first frame")
-    speed_bandwidth_hz: float = Field(15.0, gt=0, le=100)
-    position_bandwidth_hz: float = Field(3.0, gt=0, le=30)
     max_temp_c: float = Field(80.0, gt=0, le=150, description="a GM6020 hotter than this → fault")
     emulate: bool = Field(False, description="run our motor emulator on the virtual bus: demos, no hardware")
     emulator_seed: int = 0
@@ -113,15 +111,15 @@ def check_bus(config: DeviceConfig) -> None:
 class _Motor:
     """One cable's motor: decoded feedback, turn count, loop and target (guarded by the group lock)."""
 
-    __slots__ = ("bus_id", "counter", "current_a", "direction", "feedback_id", "frame_id", "kind",
-                 "last_frame_stamp_s", "last_rx_s", "loop", "mode", "name", "output_rad", "radius_m", "rpm",
-                 "setpoint", "slot", "spec", "speed_rad_s", "temp_c")
+    __slots__ = ("bus_id", "counter", "current_a", "feedback_id", "frame_id", "kind", "last_frame_stamp_s",
+                 "last_rx_s", "loop", "mode", "name", "output_rad", "rpm", "setpoint", "slot", "spec",
+                 "speed_rad_s", "temp_c", "transmission")
 
-    def __init__(self, name: str, kind: str, bus_id: int, radius_m: float, direction: int, loop: CableLoop):
+    def __init__(self, name: str, kind: str, bus_id: int, transmission: Transmission, loop: CableLoop):
         self.name, self.kind, self.spec, self.bus_id = name, kind, spec_of(kind), bus_id
         self.frame_id, self.slot = command_slot(kind, bus_id)
         self.feedback_id = feedback_id(kind, bus_id)
-        self.radius_m, self.direction, self.loop = radius_m, direction, loop
+        self.transmission, self.loop = transmission, loop
         self.counter = MultiTurnCounter()
         self.last_rx_s: float | None = None
         self.last_frame_stamp_s = 0.0
@@ -131,27 +129,20 @@ class _Motor:
         self.mode, self.setpoint = CableMode.RELAXED, 0.0
 
     def length_m(self) -> float:
-        return -self.direction * self.radius_m * self.output_rad if self.last_rx_s is not None else math.nan
+        return self.transmission.length_m(self.output_rad) if self.last_rx_s is not None else math.nan
 
     def speed_m_s(self) -> float:
-        return -self.direction * self.radius_m * self.speed_rad_s if self.last_rx_s is not None else math.nan
+        return self.transmission.speed_m_s(self.speed_rad_s) if self.last_rx_s is not None else math.nan
 
     def tension_n(self) -> float:
-        torque = self.spec.torque_constant_nm_a * self.current_a
-        return self.direction * torque / self.radius_m if self.last_rx_s is not None else math.nan
+        return self.transmission.tension_n(self.current_a) if self.last_rx_s is not None else math.nan
 
 
-def _make_motor(c: Any, options: DjiCanOptions) -> _Motor:
-    spec: MotorSpec = spec_of(c.motor)
-    mass_kg = spec.rotor_inertia_kg_m2 / c.spool_radius_m**2
-    max_force_n = spec.torque_constant_nm_a * spec.max_current_a / c.spool_radius_m
-    loop = CableLoop(
-        LoopGains.for_mass(mass_kg, options.speed_bandwidth_hz, options.position_bandwidth_hz),
-        max_speed_m_s=c.limits.max_speed_m_s,
-        max_pull_n=min(max_force_n, c.limits.max_tension_n),
-        max_push_n=max_force_n,
-    )
-    return _Motor(c.name, c.motor, c.bus_id, c.spool_radius_m, c.direction, loop)
+def _make_motor(c: Any, config: DeviceConfig) -> _Motor:
+    transmission = c.transmission()
+    loop = CableLoop(config.loop, transmission, max_speed_m_s=c.limits.max_speed_m_s,
+                     max_tension_n=c.limits.max_tension_n)
+    return _Motor(c.name, c.motor, c.bus_id, transmission, loop)
 
 
 class DjiCanGroup(CableGroupBase):
@@ -164,7 +155,7 @@ class DjiCanGroup(CableGroupBase):
         super().__init__(config.group_info())
         self._emulator = emulator
         self._bus, self._own_bus, self._options, self._clock = bus, own_bus, options, clock
-        self._motors = [_make_motor(c, options) for c in config.cables]
+        self._motors = [_make_motor(c, config) for c in config.cables]
         self._by_feedback = {m.feedback_id: m for m in self._motors}
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -286,10 +277,9 @@ class DjiCanGroup(CableGroupBase):
             dt = 0.0 if motor.last_rx_s is None else stamp - motor.last_frame_stamp_s
             motor.last_frame_stamp_s = stamp
             ticks = motor.counter.update(fb.angle_ticks, fb.speed_rpm, dt)
-            gear = motor.spec.gear_ratio
-            motor.output_rad = ticks / ENCODER_TICKS * TWO_PI / gear
+            motor.output_rad = motor.transmission.rotor_ticks_to_output_rad(ticks)
             motor.rpm = fb.speed_rpm
-            motor.speed_rad_s = fb.speed_rpm * TWO_PI / 60.0 / gear
+            motor.speed_rad_s = motor.transmission.rotor_rpm_to_output_rad_s(fb.speed_rpm)
             motor.current_a = feedback_raw_to_current(motor.spec, fb.current_raw)
             motor.temp_c = float(fb.temperature_c) if fb.temperature_c is not None else math.nan
             motor.last_rx_s = now
@@ -315,7 +305,7 @@ class DjiCanGroup(CableGroupBase):
                 if m.mode is CableMode.POSITION and not math.isfinite(m.setpoint):
                     m.setpoint = m.length_m()  # held before it was ever heard: hold where it turns up
                 force_n = m.loop.step(m.mode, m.setpoint, m.length_m(), m.speed_m_s(), dt_s)
-                current_a = m.direction * force_n * m.radius_m / m.spec.torque_constant_nm_a
+                current_a = m.transmission.current_a(force_n)
                 frames[m.frame_id][m.slot] = current_to_raw(m.spec, current_a)
         try:
             self._send_currents(frames)

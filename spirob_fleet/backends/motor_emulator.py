@@ -31,6 +31,7 @@ from spirob_fleet.backends.dji_protocol import (
     raw_to_current,
     spec_of,
 )
+from spirob_fleet.drivetrain import Transmission
 from spirob_fleet.motors import ENCODER_TICKS
 
 TWO_PI = 2.0 * math.pi
@@ -48,6 +49,13 @@ class CableLoad:
     stiffness_n_m: float = 200.0
     damping_n_s_m: float = 2.0
 
+    def tension_n(self, pulled_in_m: float, in_speed_m_s: float, resistance_n: float = 0.0) -> float:
+        """The cable's tension at this pulled-in length and pull-in speed (0 while slack)."""
+        tension = self.preload_n + self.stiffness_n_m * pulled_in_m
+        if tension <= 0.0:
+            return 0.0  # slack cable
+        return max(0.0, tension + self.damping_n_s_m * in_speed_m_s) + resistance_n
+
 
 @dataclass(frozen=True, slots=True)
 class EmulatedMotor:
@@ -63,10 +71,11 @@ class EmulatedMotor:
 
 class _State:
     __slots__ = ("angle_rad", "cmd_current_a", "cmd_time_s", "current_a", "fb_id", "key", "load", "offset",
-                 "resistance_n", "silent", "spec", "speed_rad_s", "temp_c", "tension_n")
+                 "resistance_n", "silent", "spec", "speed_rad_s", "temp_c", "tension_n", "transmission")
 
     def __init__(self, key: MotorKey, load: CableLoad, offset: int) -> None:
         self.key, self.spec, self.load, self.offset = key, spec_of(key[0]), load, offset
+        self.transmission = Transmission(self.spec, load.spool_radius_m, load.direction)
         self.fb_id = feedback_id(*key)
         self.angle_rad = self.speed_rad_s = self.current_a = self.cmd_current_a = 0.0
         self.cmd_time_s = -math.inf
@@ -76,7 +85,7 @@ class _State:
         self.tension_n = 0.0
 
     def length_m(self) -> float:
-        return -self.load.direction * self.load.spool_radius_m * self.angle_rad
+        return self.transmission.length_m(self.angle_rad)
 
 
 class MotorEmulator:
@@ -192,15 +201,10 @@ class MotorEmulator:
         if current * s.speed_rad_s > 0:  # back EMF: no torque left at the no-load speed
             current *= max(0.0, 1.0 - abs(s.speed_rad_s) / w_max)
         s.current_a = current
-        r, d = load.spool_radius_m, load.direction
-        pulled_in_m, in_speed_m_s = -s.length_m(), d * r * s.speed_rad_s
-        tension = load.preload_n + load.stiffness_n_m * pulled_in_m
-        if tension > 0.0:
-            tension = max(0.0, tension + load.damping_n_s_m * in_speed_m_s) + s.resistance_n
-        else:
-            tension = 0.0  # slack cable
+        t = s.transmission
+        tension = load.tension_n(-s.length_m(), -t.speed_m_s(s.speed_rad_s), s.resistance_n)
         s.tension_n = tension
-        drive = spec.torque_constant_nm_a * current - d * r * tension
+        drive = spec.torque_constant_nm_a * current - t.torque_nm(tension)
         w = s.speed_rad_s
         if w == 0.0 and abs(drive) <= spec.friction_nm:
             return  # stiction holds the spool
@@ -213,10 +217,9 @@ class MotorEmulator:
         s.temp_c += dt * (0.05 * current * current - (s.temp_c - 30.0) / 300.0)
 
     def _feedback(self, s: _State) -> bytes:
-        gear = s.spec.gear_ratio
-        rotor_ticks = s.angle_rad * gear / TWO_PI * ENCODER_TICKS
+        rotor_ticks = s.transmission.output_rad_to_rotor_ticks(s.angle_rad)
         angle = (round(rotor_ticks) + s.offset) % ENCODER_TICKS
-        rpm = round(s.speed_rad_s * gear * 60.0 / TWO_PI)
+        rpm = round(s.transmission.output_rad_s_to_rotor_rpm(s.speed_rad_s))
         noisy_a = s.current_a + (self._rng.normal(0.0, self._noise_a) if self._noise_a > 0 else 0.0)
         fb = Feedback(angle, max(-32768, min(32767, rpm)), current_to_feedback_raw(s.spec, noisy_a),
                       round(s.temp_c) if s.spec.reports_temperature else None)

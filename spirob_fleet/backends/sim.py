@@ -30,17 +30,9 @@ from spirob_fleet.cable import CableGroupBase, CableMode, CableReading
 from spirob_fleet.design import preset
 from spirob_fleet.device_config import DeviceConfig
 from spirob_fleet.errors import CommandError, ConfigError, DeviceFault, SetpointOutOfRange
-from spirob_fleet.motors import MOTORS
 from spirob_fleet.sim import scenes
 from spirob_fleet.sim.drive import CableDrive
-from spirob_fleet.sim.motor import (
-    MODE_CURRENT,
-    MODE_POSITION,
-    MODE_RELAXED,
-    MODE_SPEED,
-    LoopGains,
-    MotorBank,
-)
+from spirob_fleet.sim.motor import MotorBank
 from spirob_fleet.sim.options import SimOptions, parse_options
 from spirob_fleet.sim.sensors import MotorSensors
 from spirob_fleet.sim.world import MOTOR_TICK_S, World
@@ -104,7 +96,6 @@ class SimCableGroup(CableGroupBase):
         self._mount_path: MountPath | None = None
         """The mount's poses on the simulation's clock (made at the first pose: no cost without a mount)."""
         self.rng = np.random.default_rng(options.seed)
-        self._radius = [c.spool_radius_m for c in config.cables]
         if config.read_only:
             self.bank = None
             self._zero = np.array([self.world.data.ten_length[t[0]] for t in self._tendons])
@@ -112,30 +103,20 @@ class SimCableGroup(CableGroupBase):
             self.world.bindings.append(self)
             self._apply_sliders()
             return
-        specs = [MOTORS[c.motor] for c in config.cables]  # type: ignore[index]
-        gains = LoopGains(options.speed_bandwidth_rad_s, options.speed_integral_rad_s,
-                          options.position_bandwidth_rad_s)
-        self.bank = MotorBank(specs, self._radius, gains,
-                              max_pull_n=[c.limits.max_tension_n for c in config.cables])
+        transmissions = [c.transmission() for c in config.cables]
+        self.bank = MotorBank(transmissions, config.loop,
+                              max_speed_m_s=[c.limits.max_speed_m_s for c in config.cables],
+                              max_tension_n=[c.limits.max_tension_n for c in config.cables])
         self.drive = CableDrive(self.world.model, self.world.data, self.bank, self._spools(config))
         self.world.drives.append(self.drive)
         self.world.set_joint_armature(self.drive.spool_inertia_kg())
-        self.sensors = MotorSensors(specs, self._radius, [c.direction for c in config.cables], self.rng,
-                                    options.current_noise_units, options.angle_noise_ticks)
-        self._kt = [s.torque_constant_nm_a for s in specs]
+        self.sensors = MotorSensors(transmissions, self.rng, options.current_noise_units,
+                                    options.angle_noise_ticks)
 
     # --- CableGroupBase hooks -----------------------------------------------------------------
     def _apply(self, index: int, mode: CableMode, setpoint: float) -> None:
         assert self.bank is not None  # read-only groups never get here (the base refuses them)
-        r = self._radius[index]
-        if mode is CableMode.POSITION:
-            self.bank.set_command(index, MODE_POSITION, setpoint / r)
-        elif mode is CableMode.SPEED:
-            self.bank.set_command(index, MODE_SPEED, setpoint / r)
-        elif mode is CableMode.FORCE:
-            self.bank.set_command(index, MODE_CURRENT, -setpoint * r / self._kt[index])
-        else:
-            self.bank.set_command(index, MODE_RELAXED, 0.0)
+        self.bank.set_command(index, mode, setpoint)
 
     def _advance(self, now_s: float) -> None:
         if self._epoch_s is None:

@@ -1,9 +1,9 @@
-"""The motors on their spools: each tick reads the spool's travel, runs the firmware, sets the force.
+"""The motors on their spools: each tick reads the spool's travel, runs the loop, sets the force.
 
-The spool (spirob_fleet.sim.spools) is a slide joint in the model; its travel is the cable pulled in,
-so the motor's spool angle is −travel / r (payout positive). The motor's net torque τ (payout
-positive) becomes a pulling force −τ / r on the joint; the cable's tension, slack and the arm's
-reaction are the constraint solver's. `step(dt_s)` runs before each `mj_step`: a few float
+The spool (spirob_fleet.sim.spools) is a slide joint in the model; its travel is the cable pulled in
+(paid-out length −travel), which the cable's transmission turns into the motor's angle; the motor's
+net torque becomes a pulling force on the joint through the same transmission; the cable's tension,
+slack and the arm's reaction are the constraint solver's. `step(dt_s)` runs before each `mj_step`: a few float
 operations per motor (see spirob_fleet.sim.motor for why not numpy).
 """
 
@@ -51,7 +51,7 @@ class CableDrive:
             for t, rest in zip(spool.tendon_ids, self._rest_length[m], strict=True):
                 model.tendon_range[t] = (0.0, rest)
         self._qpos, self._qvel, self._ctrl = data.qpos, data.qvel, data.ctrl
-        self._plan = [(s.qpos_adr, s.dof_adr, s.actuator_id, -1.0 / bank.radius[m])
+        self._plan = [(s.qpos_adr, s.dof_adr, s.actuator_id, bank.transmissions[m])
                       for m, s in enumerate(self.spools)]
 
     def step(self, dt_s: float) -> None:
@@ -59,10 +59,10 @@ class CableDrive:
         bank = self.bank
         qpos, qvel, ctrl = self._qpos, self._qvel, self._ctrl
         angle, speed, tick = bank.angle, bank.speed, bank.tick
-        for m, (qa, da, act, inv_r) in enumerate(self._plan):
-            angle[m] = qpos[qa] * inv_r
-            speed[m] = qvel[da] * inv_r
-            ctrl[act] = tick(m, dt_s) * inv_r
+        for m, (qa, da, act, t) in enumerate(self._plan):
+            angle[m] = t.output_rad(-qpos[qa])
+            speed[m] = t.output_rad_s(-qvel[da])
+            ctrl[act] = t.force_n(tick(m, dt_s))
 
     # --- for telemetry and tests --------------------------------------------------------------
     def cable_length_m(self) -> np.ndarray:

@@ -46,9 +46,6 @@ class SimOptions(BaseModel):
     objects: tuple[dict[str, Any], ...] = Field((), description="object specs placed at start")
     current_noise_units: float = Field(8.0, ge=0, le=1000)
     angle_noise_ticks: int = Field(1, ge=0, le=100)
-    speed_bandwidth_rad_s: float = Field(150.0, gt=0, le=1500)
-    speed_integral_rad_s: float = Field(30.0, ge=0, le=1000)
-    position_bandwidth_rad_s: float = Field(25.0, gt=0, le=500)
 
 
 def parse_options(raw: dict[str, Any], device: str = "device") -> SimOptions:

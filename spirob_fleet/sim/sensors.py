@@ -5,8 +5,9 @@ firmware does at 1 kHz (the simulation knows the true angle, so it counts the tu
 counter does the same while no frame is lost), with ±`angle_noise_ticks` of uniform jitter.
 Speed: integer rotor rpm. Current: integer driver units (full scale ↔ max current) with Gaussian
 noise of `current_noise_units`. Temperature (GM6020 only): a first-order thermal model of the
-copper losses. Decoding gives the cable's units back: length (paid out), speed, tension, current.
-The motor's own sign follows `direction`: with direction 1, pulling cable in turns it forwards.
+copper losses. Input is the motor's state at its output shaft in its own sense; decoding gives the
+cable's units back through each cable's transmission (spirob_fleet.drivetrain.transmission), as
+dji_can does.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from spirob_fleet.motors import ENCODER_TICKS, MotorSpec
+from spirob_fleet.drivetrain import Transmission
+from spirob_fleet.motors import ENCODER_TICKS
 
 WINDING_RESISTANCE_OHM = {"GM6020": 1.8, "M2006": 0.5}
 THERMAL_RESISTANCE_K_W = 4.0
@@ -40,102 +42,60 @@ class Feedback:
 class MotorSensors:
     """Encode the motor bank's state into feedback frames and decode them into cable units."""
 
-    def __init__(self, specs: Sequence[MotorSpec], spool_radius_m: Sequence[float],
-                 directions: Sequence[int], rng: np.random.Generator,
+    def __init__(self, transmissions: Sequence[Transmission], rng: np.random.Generator,
                  current_noise_units: float = 8.0, angle_noise_ticks: int = 1) -> None:
-        self.gear = np.array([s.gear_ratio for s in specs], float)
-        self.units_per_a = np.array([s.current_feedback_full_scale / s.max_current_a for s in specs])
-        self.full_scale = np.array([s.current_feedback_full_scale for s in specs], float)
-        self.kt_nm_a = np.array([s.torque_constant_nm_a for s in specs], float)
-        self.reports_temp = np.array([s.reports_temperature for s in specs], bool)
-        self.resistance_ohm = np.array([WINDING_RESISTANCE_OHM.get(s.name, 1.0) for s in specs])
-        self.spool_radius_m = np.asarray(spool_radius_m, float)
-        self.direction = np.asarray(directions, float)
+        specs = [t.spec for t in transmissions]
+        self.transmissions = tuple(transmissions)
         self.rng = rng
         self.current_noise_units = current_noise_units
         self.angle_noise_ticks = angle_noise_ticks
         self.temp_c = [AMBIENT_C] * len(specs)
         self._last_s: float | None = None
-        # plain-float copies for the per-poll code
-        self._gear = self.gear.tolist()
-        self._units_per_a = self.units_per_a.tolist()
-        self._full_scale = [int(v) for v in self.full_scale]
-        self._kt = self.kt_nm_a.tolist()
-        self._reports_temp = self.reports_temp.tolist()
-        self._radius = self.spool_radius_m.tolist()
-        self._direction = [int(v) for v in self.direction]
-        self._resistance = self.resistance_ohm.tolist()
-        self._consts = [
-            (-d, g * ENCODER_TICKS / (2 * math.pi), g * 60 / (2 * math.pi), upa, fs,
-             2 * math.pi / ENCODER_TICKS / g * r, 2 * math.pi / 60 / g * r, d * kt / r, rep)
-            for d, g, upa, fs, r, kt, rep in zip(self._direction, self._gear, self._units_per_a,
-                                                 self._full_scale, self._radius, self._kt, self._reports_temp,
-                                                 strict=True)]
+        self._units_per_a = [s.current_feedback_full_scale / s.max_current_a for s in specs]
+        self._full_scale = [s.current_feedback_full_scale for s in specs]
+        self._reports_temp = [s.reports_temperature for s in specs]
+        self._resistance = [WINDING_RESISTANCE_OHM.get(s.name, 1.0) for s in specs]
         self._uniforms: list[float] = []  # noise drawn from `rng` in batches (a draw per call costs µs)
         self._normals: list[float] = []
 
     def encode(self, angle_rad: Sequence[float], speed_rad_s: Sequence[float], current_a: Sequence[float],
                now_s: float) -> Feedback:
-        """Feedback frames for spool angle/speed/current (payout positive) at time `now_s`."""
-        n = len(self.gear)
+        """Feedback frames for output-shaft angle/speed/current (motor's own sense) at time `now_s`."""
         k = self.angle_noise_ticks  # uniform integer jitter in [-k, k]
         sigma = self.current_noise_units
         turns, angles, rpms, units = [], [], [], []
-        ticks_per_rad = ENCODER_TICKS / (2 * math.pi)
-        for i in range(n):
+        for i, t in enumerate(self.transmissions):
             jitter = math.floor(self._uniform() * (2 * k + 1)) - k if k else 0
             noise = sigma * self._normal() if sigma else 0.0
-            sign = -self._direction[i]  # direction 1: pulling in (negative payout) turns the motor forwards
-            g = self._gear[i]
-            ticks = math.floor(sign * angle_rad[i] * g * ticks_per_rad + jitter)
+            ticks = math.floor(t.output_rad_to_rotor_ticks(angle_rad[i]) + jitter)
             turns.append(ticks)
             angles.append(ticks % ENCODER_TICKS)
-            rpms.append(round(sign * speed_rad_s[i] * g * 60 / (2 * math.pi)))
+            rpms.append(round(t.output_rad_s_to_rotor_rpm(speed_rad_s[i])))
             fs = self._full_scale[i]
-            raw = round(sign * current_a[i] * self._units_per_a[i] + noise)
+            raw = round(current_a[i] * self._units_per_a[i] + noise)
             units.append(fs if raw > fs else -fs if raw < -fs else raw)
         self._heat(current_a, now_s)
-        temp = [float(round(self.temp_c[i])) if self._reports_temp[i] else math.nan for i in range(n)]
+        temp = [float(round(self.temp_c[i])) if self._reports_temp[i] else math.nan
+                for i in range(len(self.transmissions))]
         return Feedback(turns, angles, rpms, units, temp)
 
     def read(self, angle_rad: Sequence[float], speed_rad_s: Sequence[float], current_a: Sequence[float],
              now_s: float) -> list[tuple[float, float, float, float, float]]:
-        """encode() then decode() in one pass: (length_m, speed_m_s, tension_n, current_a, temp_c) per motor.
-
-        The same quantisation and the same noise draws as the two steps, for the per-poll path.
-        """
-        k = self.angle_noise_ticks
-        sigma = self.current_noise_units
-        self._heat(current_a, now_s)
-        out = []
-        for i, (sign, tick_scale, rpm_scale, units_per_a, fs, m_per_tick, m_s_per_rpm, tension_per_a,
-                reports) in enumerate(self._consts):
-            jitter = math.floor(self._uniform() * (2 * k + 1)) - k if k else 0
-            noise = sigma * self._normal() if sigma else 0.0
-            ticks = math.floor(sign * angle_rad[i] * tick_scale + jitter)
-            rpm = round(sign * speed_rad_s[i] * rpm_scale)
-            raw = round(sign * current_a[i] * units_per_a + noise)
-            raw = fs if raw > fs else -fs if raw < -fs else raw
-            current = raw / units_per_a
-            temp = float(round(self.temp_c[i])) if reports else math.nan
-            out.append((sign * ticks * m_per_tick, sign * rpm * m_s_per_rpm, current * tension_per_a, current,
-                        temp))
-        return out
+        """encode() then decode(): (length_m, speed_m_s, tension_n, current_a, temp_c) per motor."""
+        fb = self.encode(angle_rad, speed_rad_s, current_a, now_s)
+        return list(zip(*self.decode(fb), fb.temp_c, strict=True))
 
     def decode(self, fb: Feedback) -> tuple[list[float], list[float], list[float], list[float]]:
-        """Cable units from feedback: length_m (paid out), speed_m_s, tension_n, current_a (motor's sense).
-
-        As the dji_can backend decodes them: tension = direction·kt·i/r (negative when the motor
-        pushes a slack spool out), current in the motor's own sense (with direction 1, pulling is +).
-        """
+        """Cable units from feedback, through each cable's transmission, as the dji_can backend decodes them:
+        length_m (paid out), speed_m_s, tension_n (negative when the motor pushes a slack spool out) and
+        current_a (the motor's own sense)."""
         lengths, speeds, tensions, currents = [], [], [], []
-        for i in range(len(self._gear)):
-            d, g, r = self._direction[i], self._gear[i], self._radius[i]
-            lengths.append(-d * fb.turns_ticks[i] * (2 * math.pi / ENCODER_TICKS) / g * r)
-            speeds.append(-d * fb.speed_rpm[i] * (2 * math.pi / 60) / g * r)
+        for i, t in enumerate(self.transmissions):
+            lengths.append(t.length_m(t.rotor_ticks_to_output_rad(fb.turns_ticks[i])))
+            speeds.append(t.speed_m_s(t.rotor_rpm_to_output_rad_s(fb.speed_rpm[i])))
             current = fb.current_units[i] / self._units_per_a[i]
             currents.append(current)
-            tensions.append(d * current * self._kt[i] / r)
+            tensions.append(t.tension_n(current))
         return lengths, speeds, tensions, currents
 
     def _uniform(self) -> float:

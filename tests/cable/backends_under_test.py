@@ -185,13 +185,7 @@ def sim_planar() -> Iterator[Rig]:
     config = load_device_file(DEVICES / "planar_arm.yaml").model_copy(update={"backend": "sim"})
     group = sim.create(config)
     try:
-        gap = (
-            "the simulated arm's speed loop falls short against the arm: pulling in at 2 cm/s with the "
-            "other cable held reaches ~1.3 cm/s, paying out ~1.0 cm/s (the elastic layer alone pulls "
-            "the cable out); the emulators, with no arm, meet the contract"
-        )
-        yield Rig(group=group, step=simulated_step(group), elastic_load=True, position_tolerance_m=0.001,
-                  known_gaps={"test_speed_mode_moves_the_cable_the_commanded_way": gap})
+        yield Rig(group=group, step=simulated_step(group), elastic_load=True, position_tolerance_m=0.001)
     finally:
         group.close()
 

@@ -8,11 +8,14 @@ import numpy as np
 import pytest
 
 from spirob_fleet.cable import CableCommand, CableMode
+from spirob_fleet.drivetrain import Transmission
 from spirob_fleet.motors import ENCODER_TICKS, GM6020, M2006
-from spirob_fleet.sim.motor import MODE_CURRENT, MODE_POSITION, MODE_SPEED, MotorBank
+from spirob_fleet.sim.motor import MotorBank
 from spirob_fleet.sim.sensors import MotorSensors
 
 DT = 0.001
+GM_SPOOL = Transmission(GM6020, 0.015, 1)
+M2006_SPOOL = Transmission(M2006, 0.01, -1)
 
 
 def _free_spin(bank: MotorBank, seconds: float) -> None:
@@ -22,40 +25,43 @@ def _free_spin(bank: MotorBank, seconds: float) -> None:
 
 
 def test_speed_loop_tracks_on_a_free_spool():
-    bank = MotorBank([GM6020, M2006], [0.015, 0.01])
-    bank.set_command(0, MODE_SPEED, 5.0)
-    bank.set_command(1, MODE_SPEED, -8.0)
+    bank = MotorBank([GM_SPOOL, M2006_SPOOL])
+    bank.set_command(0, CableMode.SPEED, 0.075)  # m/s: 5 rad/s on the 15 mm spool
+    bank.set_command(1, CableMode.SPEED, -0.08)  # 8 rad/s on the 10 mm spool
     _free_spin(bank, 0.3)
-    assert bank.speed_rad_s == pytest.approx([5.0, -8.0], rel=0.02)
+    # direction 1: paying out turns the motor backwards; direction -1: pulling in does
+    assert bank.speed_rad_s == pytest.approx([-5.0, -8.0], rel=0.02)
 
 
 def test_position_loop_reaches_its_target():
-    bank = MotorBank([GM6020], [0.015])
-    bank.set_command(0, MODE_POSITION, 2.0)
+    bank = MotorBank([GM_SPOOL], max_speed_m_s=[0.2])
+    bank.set_command(0, CableMode.POSITION, -0.03)
     _free_spin(bank, 1.0)
-    assert bank.angle_rad[0] == pytest.approx(2.0, abs=0.01)
+    assert bank.length_m(0) == pytest.approx(-0.03, abs=1e-4)
+    assert bank.angle_rad[0] == pytest.approx(0.03 / 0.015, abs=0.01)
 
 
 def test_current_is_limited_by_driver_cable_and_back_emf():
-    bank = MotorBank([GM6020, M2006], [0.015, 0.01], max_pull_n=[50.0, 1e6])
-    bank.set_command(0, MODE_CURRENT, -5.0)  # pull harder than 50 N allows
-    bank.set_command(1, MODE_CURRENT, 20.0)  # beyond the C610's 10 A
+    bank = MotorBank([GM_SPOOL, M2006_SPOOL], max_tension_n=[50.0, 1e6])
+    bank.set_command(0, CableMode.FORCE, 100.0)  # pull harder than 50 N allows
+    bank.set_command(1, CableMode.FORCE, 1e4)  # beyond the C610's 10 A
     bank.tick(0, DT)
     bank.tick(1, DT)
-    assert bank.current_a[0] == pytest.approx(-50.0 * 0.015 / GM6020.torque_constant_nm_a)
-    assert bank.current_a[1] == pytest.approx(M2006.max_current_a)
-    bank.speed[1] = M2006.max_speed_rpm * 2 * math.pi / 60  # at no-load speed: no torque left
+    assert bank.current_a[0] == pytest.approx(50.0 * 0.015 / GM6020.torque_constant_nm_a)
+    assert bank.current_a[1] == pytest.approx(-M2006.max_current_a)  # direction -1: pulling is negative
+    bank.speed[1] = -M2006.max_speed_rpm * 2 * math.pi / 60  # at no-load speed: no torque left
     bank.tick(1, DT)
     assert bank.current_a[1] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_feedback_is_quantised_counted_and_seeded():
-    angle = np.array([10.3 * 2 * math.pi, -0.7])  # output shaft, payout positive
+    angle = np.array([10.3 * 2 * math.pi, -0.7])  # output shaft, motor's own sense
     speed = np.array([3.0, -2.0])
-    current = np.array([-1.2, 4.0])
+    current = np.array([1.2, 4.0])
+    spools = [GM_SPOOL, M2006_SPOOL]
 
     def frame(seed: int):
-        sensors = MotorSensors([GM6020, M2006], [0.015, 0.01], [1, -1], np.random.default_rng(seed))
+        sensors = MotorSensors(spools, np.random.default_rng(seed))
         return sensors, sensors.encode(angle, speed, current, 0.0)
 
     sensors, fb = frame(7)
@@ -63,14 +69,15 @@ def test_feedback_is_quantised_counted_and_seeded():
     assert all(isinstance(u, int) for u in fb.current_units) and max(map(abs, fb.current_units)) <= 16384
     length, speed_m_s, tension, current_a = map(np.array, sensors.decode(fb))
     tick_m = np.array([2 * math.pi / ENCODER_TICKS * 0.015, 2 * math.pi / ENCODER_TICKS / 36 * 0.01])
-    assert np.abs(length - angle * [0.015, 0.01]).max() <= 2.5 * tick_m.max()
+    # length = -direction · r · θ: direction 1 pulls in when the motor turns forwards
+    assert np.abs(length - (-angle * [0.015, -0.01])).max() <= 2.5 * tick_m.max()
     assert abs(length[0]) > 0.9  # 10 turns of a 15 mm spool: the turns were counted
-    assert speed_m_s == pytest.approx(speed * [0.015, 0.01], abs=0.002)
-    # motor's own sense: direction 1 pulls with positive current (as the CAN backend decodes it)
+    assert speed_m_s == pytest.approx(-speed * [0.015, -0.01], abs=0.002)
     assert current_a[0] == pytest.approx(1.2, abs=0.01) and current_a[1] == pytest.approx(4.0, abs=0.05)
     assert tension[0] == pytest.approx(1.2 * GM6020.torque_constant_nm_a / 0.015, rel=0.02)
+    assert tension[1] == pytest.approx(-4.0 * M2006.torque_constant_nm_a / 0.01, rel=0.02)
     assert np.isnan(fb.temp_c[1]) and not np.isnan(fb.temp_c[0])
-    fused = MotorSensors([GM6020, M2006], [0.015, 0.01], [1, -1], np.random.default_rng(7))
+    fused = MotorSensors(spools, np.random.default_rng(7))
     for row, *expected in zip(fused.read(angle, speed, current, 0.0), length, speed_m_s, tension, current_a,
                               strict=True):
         assert row[:4] == pytest.approx(expected)  # the per-poll path reads the same frames

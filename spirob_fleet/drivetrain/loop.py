@@ -1,0 +1,100 @@
+"""The one control loop of a cable, in cable units (m, m/s, N), run at the motors' feedback rate.
+
+The simulation (spirob_fleet.sim.motor), and the `dji_can` backend (over the emulator or real
+motors) run this same code with the same `LoopGains` (the device file's `loop`), so a gain tuned in
+simulation is the gain the motors get. Output is the pulling force the motor must apply to the cable
+(N; positive pulls in, negative brakes a paying-out spool); the transmission
+(spirob_fleet.drivetrain.transmission) turns it into a motor current.
+
+Position → speed (P, limited to the cable's max speed) → force (PI with anti-windup); force mode
+passes its setpoint through; relaxed gives zero. The speed loop's gains are set from the
+transmission's reflected mass, so one `LoopGains` (bandwidths) fits every motor and spool: the
+proportional gain puts the speed loop's bandwidth at `speed_bandwidth_rad_s` on the spool's own
+inertia, the integrator's zero sits at `speed_integral_rad_s`. On a mode change the integrator
+starts from the last output, so switching modes does not kick the cable.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from spirob_fleet.cable.models import CableMode
+from spirob_fleet.drivetrain.transmission import Transmission
+
+
+class LoopGains(BaseModel):
+    """The tuning of every cable loop of a device, as bandwidths (rad/s): the device file's `loop`."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    speed_bandwidth_rad_s: float = Field(300.0, gt=0, le=1500,
+                                         description="speed loop bandwidth on the spool's own inertia")
+    speed_integral_rad_s: float = Field(100.0, ge=0, le=1000, description="speed loop integrator zero")
+    position_bandwidth_rad_s: float = Field(
+        25.0, gt=0, le=500, description="position loop gain (1/s): speed asked per m of error")
+
+
+class CableLoop:
+    """Position/speed/force control of one cable; plain floats, no allocation per step."""
+
+    __slots__ = (
+        "_integral_n",
+        "_ki_n_m",
+        "_kp_n_s_m",
+        "_kpos_1_s",
+        "_last_mode",
+        "_max_pull_n",
+        "_max_push_n",
+        "_max_speed_m_s",
+        "gains",
+        "last_force_n",
+    )
+
+    def __init__(self, gains: LoopGains, transmission: Transmission, *, max_speed_m_s: float,
+                 max_tension_n: float) -> None:
+        self.gains = gains
+        mass_kg = transmission.reflected_mass_kg
+        self._kp_n_s_m = mass_kg * gains.speed_bandwidth_rad_s
+        self._ki_n_m = self._kp_n_s_m * gains.speed_integral_rad_s
+        self._kpos_1_s = gains.position_bandwidth_rad_s
+        self._max_speed_m_s = max_speed_m_s
+        self._max_push_n = transmission.max_force_n
+        self._max_pull_n = min(transmission.max_force_n, max_tension_n)
+        self._integral_n = 0.0
+        self._last_mode = CableMode.RELAXED
+        self.last_force_n = 0.0
+
+    @property
+    def max_pull_n(self) -> float:
+        """The loop never pulls harder than this: the cable's max tension or the driver's limit."""
+        return self._max_pull_n
+
+    def step(self, mode: CableMode, setpoint: float, length_m: float, speed_m_s: float, dt_s: float) -> float:
+        """Pulling force (N) for this step of `dt_s` given the cable's measured length and speed."""
+        if mode is not self._last_mode:
+            self._integral_n = self.last_force_n
+            self._last_mode = mode
+        if mode is CableMode.RELAXED:
+            force = 0.0
+        elif mode is CableMode.FORCE:
+            force = setpoint
+        elif not (math.isfinite(setpoint) and math.isfinite(length_m) and math.isfinite(speed_m_s)):
+            force = 0.0  # a loop that cannot see its cable must not drive it
+        else:
+            if mode is CableMode.POSITION:
+                speed_ref = self._kpos_1_s * (setpoint - length_m)
+                limit = self._max_speed_m_s
+                speed_ref = limit if speed_ref > limit else -limit if speed_ref < -limit else speed_ref
+            else:
+                speed_ref = setpoint
+            error = speed_m_s - speed_ref  # paying out faster than asked → pull harder
+            integral = self._integral_n + self._ki_n_m * error * dt_s
+            hi, lo = self._max_pull_n, -self._max_push_n
+            self._integral_n = hi if integral > hi else lo if integral < lo else integral
+            force = self._kp_n_s_m * error + self._integral_n
+        hi, lo = self._max_pull_n, -self._max_push_n
+        force = hi if force > hi else lo if force < lo else force
+        self.last_force_n = force
+        return force
