@@ -24,6 +24,8 @@ cables:
     bus_id: 2
     spool_radius_m: 0.012
     limits: {min_length_m: -0.15, max_length_m: 0.05, max_speed_m_s: 0.15, max_tension_n: 60.0}
+# Six arms per motor cannot all be seen taut at once: the operator confirms they hang straight.
+homing: {method: operator}
 safe_action: hold
 watchdog_s: 0.5
 telemetry_hz: 200

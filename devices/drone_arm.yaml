@@ -29,6 +29,8 @@ cables:
     spool_radius_m: 0.01
     limits: {min_length_m: -0.2, max_length_m: 0.05, max_speed_m_s: 0.2, max_tension_n: 60.0}
 # Under a drone, relaxing lets the arm uncurl and hang instead of holding a load it may drop badly.
+# Under the drone the arm hangs straight by its own weight: the operator confirms it (HARDWARE.md).
+homing: {method: operator}
 safe_action: relax
 watchdog_s: 0.5
 telemetry_hz: 200

@@ -21,6 +21,9 @@ cables:
     spool_radius_m: 0.015
     direction: -1
     limits: {min_length_m: -0.25, max_length_m: 0.05, max_speed_m_s: 0.2, max_tension_n: 100.0}
+# Real motors: each cable pays out 1 cm, then pulls in at 5 mm/s until it reads 2 N: taut on the
+# straight arm, its zero (deploy/HARDWARE.md). The simulation starts straight and ignores this.
+homing: {method: slack_to_taut, speed_m_s: 0.005, tension_n: 2.0, slack_m: 0.01, max_travel_m: 0.05}
 safe_action: hold
 watchdog_s: 0.5
 telemetry_hz: 500

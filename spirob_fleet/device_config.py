@@ -12,6 +12,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from spirob_fleet.cable.homing import HomingSpec
 from spirob_fleet.cable.models import CableInfo, CableLimits, GroupInfo, SafeAction
 from spirob_fleet.drivetrain import LoopGains, Transmission
 from spirob_fleet.motors import MOTORS
@@ -65,6 +66,8 @@ class DeviceConfig(_Frozen):
     watchdog_s: float = Field(0.5, gt=0, le=60)
     telemetry_hz: float = Field(200.0, gt=0, le=1000)
     mount: str | None = Field(None, pattern=NAME_PATTERN)
+    homing: HomingSpec | None = Field(None, description="how the cables' zero is found on real motors "
+                                                       "(the simulation starts with the arm straight)")
     loop: LoopGains = Field(default_factory=LoopGains,
                             description="the cable loops' tuning, the same in the sim and on the motors")
 

@@ -65,6 +65,12 @@ class LifecycleError(CommandError):
     code = "wrong_state"
 
 
+class NotHomed(LifecycleError):
+    """The device does not know where its cables' zero is: it must be homed before it is activated."""
+
+    code = "not_homed"
+
+
 class ReadOnlyDevice(CommandError):
     """The device only reports its cables (e.g. the pen-handle micro gripper)."""
 
@@ -88,7 +94,7 @@ class DeviceTimeout(SpirobError, TimeoutError):
 
 
 COMMAND_ERRORS: dict[str, type[CommandError]] = {
-    cls.code: cls for cls in (CommandError, UnknownDevice, SetpointOutOfRange, LifecycleError,
+    cls.code: cls for cls in (CommandError, UnknownDevice, SetpointOutOfRange, LifecycleError, NotHomed,
                               ReadOnlyDevice, DeviceFault, NotSupported)
 }
 """Command error classes by their `code`, so an error can cross Zenoh and be raised again."""

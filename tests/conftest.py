@@ -22,3 +22,9 @@ def tcp_port() -> int:
 @pytest.fixture
 def udp_port() -> int:
     return free_port(socket.SOCK_DGRAM)
+
+
+@pytest.fixture(autouse=True)
+def _homes_in_tmp(tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Persisted homes (spirob_fleet.cable.homing) go to a temporary folder, never ~/.local/state."""
+    monkeypatch.setenv("XDG_STATE_HOME", str(tmp_path_factory.mktemp("state")))

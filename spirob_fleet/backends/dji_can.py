@@ -29,6 +29,7 @@ from typing import Any
 import can
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from spirob_fleet.backends.dji_home import home_cables, nearest_turn, restored_home
 from spirob_fleet.backends.dji_protocol import (
     MultiTurnCounter,
     ProtocolError,
@@ -43,6 +44,7 @@ from spirob_fleet.backends.dji_protocol import (
 )
 from spirob_fleet.backends.motor_emulator import CableLoad, MotorEmulator
 from spirob_fleet.cable.group import CableGroupBase
+from spirob_fleet.cable.homing import HomeStore
 from spirob_fleet.cable.models import CableMode, CableReading, Lifecycle, SafeAction
 from spirob_fleet.device_config import DeviceConfig
 from spirob_fleet.drivetrain import CableLoop, Transmission
@@ -50,6 +52,8 @@ from spirob_fleet.errors import ConfigError, DeviceFault
 
 COOL_MARGIN_C = 5.0
 """A motor faulted for heat can be reset once this much below its limit."""
+HOME_SAVE_EVERY_S = 0.5
+"""How often a homed device persists its motors' multi-turn positions (and at close)."""
 
 
 class DjiCanOptions(BaseModel):
@@ -93,6 +97,10 @@ def check_bus(config: DeviceConfig) -> None:
     if config.read_only:
         raise ConfigError(f"device {config.name!r} is read_only; dji_can drives motors",
                           hint="use backend pen_serial for a hand-driven device")
+    if config.homing is None:
+        raise ConfigError(f"device {config.name!r} drives motors but declares no 'homing'",
+                          hint="add e.g. `homing: {method: operator}` (or hard_stop / slack_to_taut); "
+                               "see deploy/HARDWARE.md")
     motors = []
     for c in config.cables:
         if c.motor is None or c.bus_id is None:
@@ -111,9 +119,9 @@ def check_bus(config: DeviceConfig) -> None:
 class _Motor:
     """One cable's motor: decoded feedback, turn count, loop and target (guarded by the group lock)."""
 
-    __slots__ = ("bus_id", "counter", "current_a", "feedback_id", "frame_id", "kind", "last_frame_stamp_s",
-                 "last_rx_s", "loop", "mode", "name", "output_rad", "rpm", "setpoint", "slot", "spec",
-                 "speed_rad_s", "temp_c", "transmission")
+    __slots__ = ("base_ticks", "bus_id", "counter", "current_a", "feedback_id", "frame_id", "kind",
+                 "last_frame_stamp_s", "last_rx_s", "loop", "mode", "moved_ticks", "name", "output_rad",
+                 "restore_ticks", "rpm", "setpoint", "slot", "spec", "speed_rad_s", "temp_c", "transmission")
 
     def __init__(self, name: str, kind: str, bus_id: int, transmission: Transmission, loop: CableLoop):
         self.name, self.kind, self.spec, self.bus_id = name, kind, spec_of(kind), bus_id
@@ -121,6 +129,9 @@ class _Motor:
         self.feedback_id = feedback_id(kind, bus_id)
         self.transmission, self.loop = transmission, loop
         self.counter = MultiTurnCounter()
+        self.restore_ticks: int | None = None  # the persisted multi-turn position, matched at the first frame
+        self.base_ticks = 0  # multi-turn rotor position of the first frame
+        self.moved_ticks: int | None = None  # how far the first frame lay from restore_ticks
         self.last_rx_s: float | None = None
         self.last_frame_stamp_s = 0.0
         self.output_rad = self.speed_rad_s = self.current_a = 0.0
@@ -128,7 +139,13 @@ class _Motor:
         self.temp_c = math.nan
         self.mode, self.setpoint = CableMode.RELAXED, 0.0
 
+    def rotor_ticks(self) -> int:
+        """Multi-turn rotor position (the first frame's angle plus the turns counted since, or the
+        persisted position's turn nearest to it)."""
+        return self.base_ticks + self.counter.ticks
+
     def length_m(self) -> float:
+        """Raw length (the group's home is subtracted above this)."""
         return self.transmission.length_m(self.output_rad) if self.last_rx_s is not None else math.nan
 
     def speed_m_s(self) -> float:
@@ -168,6 +185,14 @@ class DjiCanGroup(CableGroupBase):
         """Ticks that came more than half the silence timeout late (this host stalled)."""
         self.frames_sent = 0
         self.bad_frames = 0
+        self._homing = config.homing
+        self._store = HomeStore(config.homing.state_path(config.name), config.name)
+        self._require_homing(config.homing)
+        record = self._store.load()
+        if record is not None and len(record.cables) == len(self._motors):
+            for m, c in zip(self._motors, record.cables, strict=True):
+                m.restore_ticks = c.last_rotor_ticks
+        self._saved_s = -math.inf
         self._started_s = clock()
         self._thread = threading.Thread(target=self._run, name=f"dji_can:{config.name}", daemon=True)
         self._thread.start()
@@ -178,6 +203,14 @@ class DjiCanGroup(CableGroupBase):
         if missing:
             self._fail("no feedback from " + ", ".join(self._describe(m) for m in missing)
                        + f" within {options.startup_timeout_s:g} s of start-up")
+        with self._lock:
+            moved = [m.moved_ticks for m in self._motors]
+        homes, stale = restored_home(record, [m.name for m in self._motors], moved,
+                                     self._homing.tolerance_rotor_ticks)
+        if homes is not None:
+            self._set_home(homes)
+        elif stale is not None:
+            self._set_home([], problem=stale)
 
     # --- CableGroupBase hooks (owner thread) ----------------------------------------------------
     def _apply(self, index: int, mode: CableMode, setpoint: float) -> None:
@@ -191,6 +224,25 @@ class DjiCanGroup(CableGroupBase):
         reason, self._send_error = self._problem or self._send_error, None
         if reason is not None and self._lifecycle is not Lifecycle.FAULT:
             self._fail(reason)
+        if self._homed and now_s - self._saved_s >= HOME_SAVE_EVERY_S:
+            self._save_home()
+            self._saved_s = now_s
+
+    def _on_homed(self) -> None:
+        self._save_home()
+
+    def _save_home(self) -> None:
+        """Persist the home with every motor's multi-turn position (owner thread)."""
+        with self._lock:
+            if any(m.last_rx_s is None for m in self._motors):
+                return  # a motor never heard has no position to keep
+            ticks = [m.rotor_ticks() for m in self._motors]
+        cables = home_cables([m.name for m in self._motors], self._home_m, ticks)
+        try:
+            self._store.save(self._homing.method, cables)
+        except OSError as exc:
+            if self._lifecycle is not Lifecycle.FAULT:
+                self._fail(f"cannot persist the home to {self._store.path}: {exc}")
 
     def _read(self) -> Sequence[CableReading]:
         with self._lock:
@@ -229,6 +281,8 @@ class DjiCanGroup(CableGroupBase):
     def _on_close(self) -> None:
         self._stop.set()
         self._thread.join(timeout=1.0)
+        if self._homed:
+            self._save_home()  # the motors' last positions, for the check when the agent comes back
         with contextlib.suppress(can.CanError):
             self._send_currents({m.frame_id: {} for m in self._motors})  # zero torque on the way out
         if self._own_bus:
@@ -276,8 +330,13 @@ class DjiCanGroup(CableGroupBase):
             stamp = msg.timestamp if msg.timestamp > 0 else now
             dt = 0.0 if motor.last_rx_s is None else stamp - motor.last_frame_stamp_s
             motor.last_frame_stamp_s = stamp
-            ticks = motor.counter.update(fb.angle_ticks, fb.speed_rpm, dt)
-            motor.output_rad = motor.transmission.rotor_ticks_to_output_rad(ticks)
+            if motor.last_rx_s is None:  # the first frame fixes the multi-turn position
+                if motor.restore_ticks is None:
+                    motor.base_ticks = fb.angle_ticks
+                else:
+                    motor.base_ticks, motor.moved_ticks = nearest_turn(fb.angle_ticks, motor.restore_ticks)
+            motor.counter.update(fb.angle_ticks, fb.speed_rpm, dt)
+            motor.output_rad = motor.transmission.rotor_ticks_to_output_rad(motor.rotor_ticks())
             motor.rpm = fb.speed_rpm
             motor.speed_rad_s = motor.transmission.rotor_rpm_to_output_rad_s(fb.speed_rpm)
             motor.current_a = feedback_raw_to_current(motor.spec, fb.current_raw)

@@ -106,6 +106,7 @@ class MotorEmulator:
         self._time_s = 0.0
         self._lock = threading.Lock()
         self._stop = threading.Event()
+        self._frozen = threading.Event()
         # frames carry the emulated time they describe, so a burst after a late tick is spaced right
         extra = {"preserve_timestamps": True} if interface == "virtual" else {}
         self._bus = can.Bus(interface=interface, channel=channel, **extra)
@@ -134,6 +135,17 @@ class MotorEmulator:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    def freeze(self, frozen: bool = True) -> None:
+        """Stop (or restart) emulated time: the motors hold still and send nothing, commands wait.
+
+        For a host restart that the motors do not see move (quicker than the drivers' 100 ms command
+        timeout, or spools that hold by themselves); the pending commands are taken when time runs on.
+        """
+        if frozen:
+            self._frozen.set()
+        else:
+            self._frozen.clear()
 
     def set_silent(self, key: MotorKey, silent: bool = True) -> None:
         """Unplug (or plug back) one motor: no feedback and no command taken while silent."""
@@ -228,6 +240,10 @@ class MotorEmulator:
     def _run(self) -> None:
         next_s = time.monotonic()
         while not self._stop.is_set():
+            if self._frozen.is_set():
+                time.sleep(self._dt_s)
+                next_s = time.monotonic()
+                continue
             now = time.monotonic()
             behind = int((now - next_s) / self._dt_s) + 1
             self.tick(steps=max(1, min(behind, 20)))  # catch up a late tick, at most 20 ms at once

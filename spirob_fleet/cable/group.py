@@ -5,6 +5,12 @@ backend advances to that time (a simulation steps its physics, a hardware backen
 and runs its loops) and returns the latest `GroupState`. Commands are validated here — lifecycle,
 read-only, limits — before the backend's `_apply` sees them, so every backend refuses the same
 things with the same errors.
+
+Homing (spirob_fleet.cable.homing): a backend whose zero is not known at start-up (real motors)
+calls `_require_homing(spec)`; it then cannot be activated until `home()` has found the zero (or a
+persisted home was restored with `_set_home`). The home is an offset on the backend's raw lengths:
+readings, position setpoints and limits are all counted from it. Backends that know their zero (the
+simulation starts with the arm straight) are homed from the start.
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol, runtime_checkable
 
+from spirob_fleet.cable.homing import HomingMethod, HomingRun, HomingSpec
 from spirob_fleet.cable.models import (
     CableCommand,
     CableMode,
@@ -21,7 +28,7 @@ from spirob_fleet.cable.models import (
     Lifecycle,
     SafeAction,
 )
-from spirob_fleet.errors import DeviceFault, LifecycleError, ReadOnlyDevice, SetpointOutOfRange
+from spirob_fleet.errors import DeviceFault, LifecycleError, NotHomed, ReadOnlyDevice, SetpointOutOfRange
 
 
 @runtime_checkable
@@ -64,6 +71,11 @@ class CableGroupBase:
         self._setpoints: list[float] = [0.0] * n
         self._fault: str | None = None
         self._now_s = 0.0
+        self._home_m = [0.0] * n  # raw length of each cable's zero
+        self._homing_spec: HomingSpec | None = None
+        self._homed = True
+        self._homing_run: HomingRun | None = None
+        self._homing_problem: str | None = None
 
     # --- the protocol -------------------------------------------------------------------------
     @property
@@ -89,6 +101,10 @@ class CableGroupBase:
         if self._info.read_only:
             self._lifecycle = Lifecycle.ACTIVE
             return
+        if not self._homed:
+            why = self._homing_problem or "it has not been homed"
+            raise NotHomed(f"{self._info.device} cannot be activated: {why}", device=self._info.device,
+                           hint=self._home_hint())
         self._on_activate()
         self._lifecycle = Lifecycle.ACTIVE
 
@@ -127,7 +143,8 @@ class CableGroupBase:
             )
         checked = [self._check(c) for c in commands]
         for index, mode, setpoint in checked:
-            self._apply(index, mode, setpoint)
+            raw = setpoint + self._home_m[index] if mode is CableMode.POSITION else setpoint
+            self._apply(index, mode, raw)
             self._modes[index] = mode
             self._setpoints[index] = setpoint
 
@@ -136,27 +153,120 @@ class CableGroupBase:
         action = action or self._info.safe_action
         if self._info.read_only:
             return
+        if self._homing_run is not None:
+            self._homing_run = None
+            self._homing_problem = "homing was interrupted (made safe)"
         for index, reading in enumerate(self._read()):
             if action is SafeAction.HOLD:
-                mode, setpoint = CableMode.POSITION, reading.length_m
+                self._apply(index, CableMode.POSITION, reading.length_m)
+                self._modes[index] = CableMode.POSITION
+                self._setpoints[index] = reading.length_m - self._home_m[index]
             else:
-                mode, setpoint = CableMode.RELAXED, 0.0
-            self._apply(index, mode, setpoint)
-            self._modes[index] = mode
-            self._setpoints[index] = setpoint
+                self._apply(index, CableMode.RELAXED, 0.0)
+                self._modes[index] = CableMode.RELAXED
+                self._setpoints[index] = 0.0
 
     def poll(self, now_s: float) -> GroupState:
         """Advance the backend to `now_s` (its own clock) and return the latest state."""
         self._advance(now_s)
         self._now_s = now_s
+        raw = self._read()
+        if self._homing_run is not None:
+            self._step_homing(raw, self._stamp_s())
         return GroupState(
             stamp_s=self._stamp_s(),
             lifecycle=self._lifecycle,
             modes=tuple(self._modes),
             setpoints=tuple(self._setpoints),
-            cables=tuple(self._read()),
+            cables=tuple(self._homed_reading(i, r) for i, r in enumerate(raw)),
             fault=self._fault,
         )
+
+    # --- homing -------------------------------------------------------------------------------
+    @property
+    def homed(self) -> bool:
+        """Whether the cables' zero is known (always, for a backend that needs no homing)."""
+        return self._homed
+
+    def home_status(self) -> dict[str, object]:
+        """Method, whether homed, whether a search is running, and what went wrong last."""
+        spec = self._homing_spec
+        return {"method": spec.method.value if spec else "none", "homed": self._homed,
+                "homing": self._homing_run is not None, "problem": self._homing_problem,
+                "home_raw_m": list(self._home_m)}
+
+    def home(self, *, confirm_straight: bool = False) -> None:
+        """Find the cables' zero by the device's method (an operator confirms the arm is straight)."""
+        device, spec = self._info.device, self._homing_spec
+        if spec is None:
+            return  # this backend knows its zero
+        if self._lifecycle is Lifecycle.FAULT:
+            raise DeviceFault(f"{device} is in fault ({self._fault}); it cannot be homed", device=device,
+                              hint="reset the fault first")
+        if self._lifecycle is Lifecycle.ACTIVE:
+            raise LifecycleError(f"{device} is active; homing moves the cables on its own",
+                                 device=device, hint="deactivate the device, then home it")
+        raw = self._read()
+        if spec.method is HomingMethod.OPERATOR:
+            if not confirm_straight:
+                raise NotHomed(f"{device} is homed by the operator: the arm must be straight and "
+                               "its cables just taut", device=device, hint=self._home_hint())
+            self._finish_homing([r.length_m for r in raw])
+            return
+        self._homing_problem = None
+        self._homed = False
+        self._homing_run = HomingRun(spec, raw)
+
+    def _step_homing(self, raw: Sequence[CableReading], now_s: float) -> None:
+        run = self._homing_run
+        assert run is not None
+        if self._lifecycle is Lifecycle.FAULT:
+            self._homing_run, self._homing_problem = None, f"homing stopped by a fault ({self._fault})"
+            return
+        names = [c.name for c in self._info.cables]
+        for index, mode, setpoint in run.step(raw, names, now_s):
+            self._apply(index, mode, setpoint)
+            self._modes[index] = mode
+            homed = setpoint - self._home_m[index] if mode is CableMode.POSITION else setpoint
+            self._setpoints[index] = homed
+        if run.failure is not None:
+            self._homing_run, self._homing_problem = None, f"homing failed: {run.failure}"
+            self.make_safe()
+            self._homing_problem = f"homing failed: {run.failure}"
+        elif run.done:
+            self._finish_homing([h for h in run.homes_raw_m if h is not None])
+
+    def _finish_homing(self, homes_raw_m: Sequence[float]) -> None:
+        self._homing_run = None
+        self._set_home(homes_raw_m)
+        self.make_safe()
+        self._on_homed()
+
+    def _set_home(self, homes_raw_m: Sequence[float], problem: str | None = None) -> None:
+        """Take these raw lengths as the cables' zero (None problem), or mark the device unhomed."""
+        if problem is not None:
+            self._homed, self._homing_problem = False, problem
+            return
+        self._home_m = [float(h) for h in homes_raw_m]
+        self._homed, self._homing_problem = True, None
+
+    def _require_homing(self, spec: HomingSpec) -> None:
+        """For a backend whose zero is unknown at start-up: refuse activation until homed."""
+        self._homing_spec = spec
+        self._homed = False
+
+    def _home_hint(self) -> str:
+        spec = self._homing_spec
+        if spec is not None and spec.method is HomingMethod.OPERATOR:
+            return (f"straighten the arm, then `spirob-fleet cmd {self._info.device} home "
+                    "--confirm-straight` (see deploy/HARDWARE.md)")
+        return f"home it: `spirob-fleet cmd {self._info.device} home` (see deploy/HARDWARE.md)"
+
+    def _homed_reading(self, index: int, r: CableReading) -> CableReading:
+        home = self._home_m[index]
+        if home == 0.0:
+            return r
+        return CableReading(r.length_m - home, r.speed_m_s, r.tension_n, r.motor_current_a, r.motor_temp_c)
 
     def close(self) -> None:
         """Release the backend (safe state first where the device can still be reached)."""
@@ -209,7 +319,10 @@ class CableGroupBase:
         for index, reading in enumerate(self._read()):
             self._apply(index, CableMode.POSITION, reading.length_m)
             self._modes[index] = CableMode.POSITION
-            self._setpoints[index] = reading.length_m
+            self._setpoints[index] = reading.length_m - self._home_m[index]
+
+    def _on_homed(self) -> None:
+        """The home was found: a backend that persists it writes it now."""
 
     def _on_close(self) -> None:
         pass

@@ -294,6 +294,9 @@ def _cmd_cmd(args: argparse.Namespace) -> int:
             result = client.safe(args.device, args.safe_action)
         elif action == "threshold":
             result = client.set_contact_threshold(args.device, args.current_a, args.cable)
+        elif action == "home":
+            result = client.command(args.device, "home", timeout_s=args.timeout_s,
+                                    confirm_straight=args.confirm_straight, status_only=args.status)
         else:
             result = client.command(args.device, action, timeout_s=args.timeout_s)
         if args.hold_s > 0:
@@ -360,6 +363,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     a.add_argument("position_m", type=float, nargs=3)
     a.add_argument("--quat", dest="quat_wxyz", type=float, nargs=4)
     a.add_argument("--speed", dest="speed_m_s", type=float)
+    a = acts.add_parser("home", help="find the cables' zero by the device's homing method "
+                                     "(deploy/HARDWARE.md)")
+    a.add_argument("--confirm-straight", action="store_true",
+                   help="operator homing: the arm is straight and its cables just taut")
+    a.add_argument("--status", action="store_true", help="only report the homing status")
     a = acts.add_parser("threshold", help="contact event above this motor current (A)")
     a.add_argument("current_a", type=float)
     a.add_argument("--cable")

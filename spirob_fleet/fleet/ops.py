@@ -64,6 +64,7 @@ class OpHandler:
         self._table = {
             "activate": self._activate,
             "deactivate": self._deactivate,
+            "home": self._home,
             "reset": self._reset,
             "safe": self._safe,
             "cables": self._cables,
@@ -138,6 +139,19 @@ class OpHandler:
     def _activate(self, req: dict, events: list[Event]) -> dict:
         self.agent.backend.activate()
         return {}
+
+    def _home(self, req: dict, events: list[Event]) -> dict:
+        """Start homing (an operator-homed device: with confirm_straight true); the status as it is."""
+        backend = self.agent.backend
+        if not hasattr(backend, "home"):
+            raise codec.NotSupported(f"{self.agent.name} has no cables to home", device=self.agent.name)
+        confirm = req.get("confirm_straight", False)
+        if not isinstance(confirm, bool):
+            raise CommandError(f"{self.agent.name}: confirm_straight must be true or false",
+                               device=self.agent.name)
+        if not req.get("status_only", False):
+            backend.home(confirm_straight=confirm)
+        return backend.home_status()
 
     def _deactivate(self, req: dict, events: list[Event]) -> dict:
         self.agent.watchdog.disarm()

@@ -36,7 +36,13 @@ def config(cables: list[dict[str, Any]], *, default_timeout: bool = False, **opt
     opts.update(options)
     return DeviceConfig.model_validate({"name": "arm", "kind": "cable_group", "design": "fig3_planar",
                                         "backend": "dji_can", "backends": {"dji_can": opts},
-                                        "cables": cables})
+                                        "homing": {"method": "operator"}, "cables": cables})
+
+
+def ready(group: dji_can.DjiCanGroup) -> None:
+    """Home (the arm starts straight: the operator confirms it) and activate."""
+    group.home(confirm_straight=True)
+    group.activate()
 
 
 def cable(name: str, motor: str, bus_id: int, **extra: Any) -> dict[str, Any]:
@@ -131,7 +137,7 @@ def test_emulated_device_runs_from_its_file_alone() -> None:
     cfg = config([cable("left", "GM6020", 1), cable("right", "GM6020", 2, direction=-1)], emulate=True)
     group = dji_can.create(cfg)
     try:
-        group.activate()
+        ready(group)
         target = run(group, 0.1).cables[0].length_m - 0.02
         group.command([CableCommand(cable="left", mode=CableMode.POSITION, setpoint=target)])
         state = run(group, 1.5)
@@ -150,7 +156,7 @@ def test_length_and_tension_follow_the_spool(motor: str, radius_m: float, direct
     spec = GM6020 if motor == "GM6020" else M2006
     cfg = config([cable("c", motor, 1, spool_radius_m=radius_m, direction=direction)])
     with rig(cfg) as (group, emu):
-        group.activate()
+        ready(group)
         start = run(group, 0.2).cables[0]
         emu_start = emu.motor((motor, 1))
         target = start.length_m - 0.06  # GM6020 on 5 mm: 1.9 turns; M2006: 20+ rotor turns
@@ -179,7 +185,7 @@ def test_length_and_tension_follow_the_spool(motor: str, radius_m: float, direct
 def test_contact_shows_as_a_rise_in_current_at_constant_speed() -> None:
     cfg = config([cable("c", "GM6020", 1)])
     with rig(cfg) as (group, emu):
-        group.activate()
+        ready(group)
         group.command([CableCommand(cable="c", mode=CableMode.SPEED, setpoint=-0.01)])
         run(group, 0.3)
         free = [run(group, 0.01).cables[0].tension_n for _ in range(10)]
@@ -197,7 +203,7 @@ def test_commands_are_batched_one_frame_per_frame_id() -> None:
     listener = can.Bus(interface="virtual", channel=cfg.backends["dji_can"]["channel"])
     try:
         with rig(cfg) as (group, _):
-            group.activate()
+            ready(group)
             group.command([CableCommand(cable=n, mode=CableMode.FORCE, setpoint=5.0) for n in "abc"])
             run(group, 0.05)
             while listener.recv(timeout=0.0) is not None:
@@ -221,7 +227,7 @@ def test_close_leaves_the_motors_without_torque() -> None:
     listener = can.Bus(interface="virtual", channel=cfg.backends["dji_can"]["channel"])
     try:
         with rig(cfg) as (group, _):
-            group.activate()
+            ready(group)
             group.command([CableCommand(cable="a", mode=CableMode.FORCE, setpoint=10.0)])
             run(group, 0.05)
         frames = []
@@ -240,7 +246,7 @@ def test_a_motor_silent_for_50_ms_faults_naming_it_and_recovers() -> None:
     with rig(cfg) as (group, emu):
         assert "feedback_timeout_s" not in cfg.backends["dji_can"]
         assert dji_can.DjiCanOptions().feedback_timeout_s == 0.05  # the default is what runs here
-        group.activate()
+        ready(group)
         assert run(group, 0.3).lifecycle is Lifecycle.ACTIVE
         emu.set_silent(("GM6020", 2))
         silenced = time.monotonic()
@@ -259,7 +265,7 @@ def test_a_motor_silent_for_50_ms_faults_naming_it_and_recovers() -> None:
         run(group, 0.1)
         group.reset_fault()
         assert group.lifecycle is Lifecycle.INACTIVE
-        group.activate()
+        ready(group)
         target = run(group, 0.05).cables[1].length_m - 0.01
         group.command([CableCommand(cable="right", mode=CableMode.POSITION, setpoint=target)])
         assert run(group, 1.0).cables[1].length_m == pytest.approx(target, abs=0.001)
@@ -277,14 +283,14 @@ def test_a_motor_absent_at_start_up_is_a_fault_until_it_answers() -> None:
         run(group, 0.3)
         assert abs(emu.motor(("M2006", 2)).length_m - before) < 0.001  # it turns up and is held there
         group.reset_fault()
-        group.activate()
+        ready(group)
         assert run(group, 0.1).lifecycle is Lifecycle.ACTIVE
 
 
 def test_an_overheated_gm6020_faults_until_it_cools() -> None:
     cfg = config([cable("left", "GM6020", 1), cable("right", "GM6020", 2)], max_temp_c=70.0)
     with rig(cfg) as (group, emu):
-        group.activate()
+        ready(group)
         assert run(group, 0.1).lifecycle is Lifecycle.ACTIVE
         emu.set_temperature(("GM6020", 2), 72.0)
         state = run(group, 0.1)
@@ -313,7 +319,7 @@ def test_a_stall_of_this_host_is_not_taken_for_a_silent_motor() -> None:
         bus = can.Bus(interface="virtual", channel=channel)
         group = dji_can.DjiCanGroup(cfg, bus, dji_can.parse_options(cfg), clock=clock)
         try:
-            group.activate()
+            ready(group)
             run(group, 0.1)
             emu.set_silent(("GM6020", 1))  # the emulator stops with the host…
             time.sleep(0.02)  # (the backend takes the frames already sent: 20 ms is within the timeout)

@@ -30,6 +30,7 @@ def test_real_motors_report_and_hold() -> None:
         "name": "hw_check", "kind": "cable_group", "design": "hw", "backend": "dji_can",
         "backends": {"dji_can": {"interface": os.environ.get("SPIROB_HW_INTERFACE", "socketcan"),
                                  "channel": CHANNEL}},
+        "homing": {"method": "operator"},
         "cables": cables,
     })
     group = dji_can.create(cfg)
@@ -37,6 +38,7 @@ def test_real_motors_report_and_hold() -> None:
         state = group.poll(time.monotonic())
         assert state.lifecycle is Lifecycle.CONFIGURED, state.fault
         assert all(math.isfinite(c.length_m) for c in state.cables)
+        group.home(confirm_straight=True)  # the check holds the motors where they are: any pose is "home"
         group.activate()
         end = time.monotonic() + 0.5
         while time.monotonic() < end:

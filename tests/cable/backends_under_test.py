@@ -66,6 +66,7 @@ def _dji_config(kind: str, channel: str, timeout_s: float) -> DeviceConfig:
         "name": f"arm_{kind.lower()}", "kind": "cable_group", "design": "fig3_planar", "backend": "dji_can",
         "backends": {"dji_can": {"interface": "virtual", "channel": channel,
                                  "feedback_timeout_s": timeout_s}},
+        "homing": {"method": "operator"},
         "cables": [
             {"name": "left", "motor": kind, "bus_id": 1, "spool_radius_m": 0.015, "limits": limits},
             {"name": "right", "motor": kind, "bus_id": 2, "spool_radius_m": 0.015, "direction": -1,
@@ -86,6 +87,7 @@ def dji_rig(kind: str, timeout_s: float = 0.5, seed: int = 7) -> Iterator[Rig]:
     emulator = MotorEmulator(channel, [(kind, 1), (kind, 2)], loads=loads, seed=seed)
     try:
         group = dji_can.create(_dji_config(kind, channel, timeout_s))
+        group.home(confirm_straight=True)  # the emulated arm starts straight
         try:
             yield Rig(
                 group=group,
