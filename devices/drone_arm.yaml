@@ -11,7 +11,8 @@ backends:
   # time on this 2-core machine; see benchmarks/sim_speed.py), so the live mission's simulation keeps up
   sim: {table: false, friction_cone: pyramidal}
   ideal: {}
-  dji_can: {interface: socketcan, channel: can0, bitrate: 1000000}
+  # on the drone's own computer: its can0 is not the bench's can0 (`spirob-fleet check` keeps them apart)
+  dji_can: {host: drone, interface: socketcan, channel: can0, bitrate: 1000000}
 cables:
   - name: c1
     motor: M2006

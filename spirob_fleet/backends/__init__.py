@@ -20,8 +20,12 @@ BACKENDS: dict[str, str] = {
 }
 
 
-def create_backend(config: DeviceConfig) -> Any:
-    """Build the backend the device file names; a clear ConfigError for an unknown or missing one."""
+def create_backend(config: DeviceConfig, *, buses: Any = None) -> Any:
+    """Build the backend the device file names; a clear ConfigError for an unknown or missing one.
+
+    `buses` (spirob_fleet.backends.can_bus.BusOwners): the CAN bus owners of this process, shared
+    by every dji_can device built with it (None: each device owns its bus alone).
+    """
     name = config.backend
     if name not in BACKENDS:
         known = ", ".join(sorted(BACKENDS))
@@ -33,4 +37,6 @@ def create_backend(config: DeviceConfig) -> Any:
             f"device {config.name!r}: backend {name!r} cannot be loaded: {exc}",
             hint="install the hardware extra: pip install 'spirob-fleet[hardware]'",
         ) from None
+    if buses is not None and name == "dji_can":
+        return module.create(config, buses)
     return module.create(config)

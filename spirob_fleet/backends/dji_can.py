@@ -19,16 +19,16 @@ the same frames flow as on a real bus.
 
 from __future__ import annotations
 
-import contextlib
 import math
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import can
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from spirob_fleet.backends.can_bus import BusOwners, CanBusOwner
 from spirob_fleet.backends.dji_home import home_cables, nearest_turn, restored_home
 from spirob_fleet.backends.dji_protocol import (
     MultiTurnCounter,
@@ -37,7 +37,6 @@ from spirob_fleet.backends.dji_protocol import (
     command_slot,
     current_to_raw,
     decode_feedback,
-    encode_command,
     feedback_id,
     feedback_raw_to_current,
     spec_of,
@@ -61,6 +60,8 @@ class DjiCanOptions(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    host: str = Field("local", min_length=1, description="the computer the bus is wired to: buses of "
+                                                          "different hosts never share frames")
     interface: str = Field("socketcan", description="any python-can interface name")
     channel: str = Field("can0", min_length=1)
     bitrate: int = Field(1_000_000, gt=0, le=1_000_000)
@@ -165,26 +166,21 @@ def _make_motor(c: Any, config: DeviceConfig) -> _Motor:
 class DjiCanGroup(CableGroupBase):
     """A cable group on one CAN bus of DJI motors."""
 
-    def __init__(self, config: DeviceConfig, bus: can.BusABC, options: DjiCanOptions, *,
-                 clock: Callable[[], float] = time.monotonic, own_bus: bool = True,
+    def __init__(self, config: DeviceConfig, owner: CanBusOwner, options: DjiCanOptions, *,
                  emulator: MotorEmulator | None = None) -> None:
         check_bus(config)
         super().__init__(config.group_info())
         self._emulator = emulator
-        self._bus, self._own_bus, self._options, self._clock = bus, own_bus, options, clock
+        self._owner, self._options, self._clock = owner, options, owner.clock
         self._motors = [_make_motor(c, config) for c in config.cables]
         self._by_feedback = {m.feedback_id: m for m in self._motors}
         self._lock = threading.Lock()
-        self._stop = threading.Event()
         self._problem: str | None = None  # silence or heat, seen by the thread; poll makes it a fault
         self._send_error: str | None = None  # set by the thread, consumed by poll
         self._send_error_s = -math.inf
         self._last_stamp_s = 0.0  # the latest frame's timestamp (the interface's clock: kernel rx time)
-        self._resumed_s = -math.inf
-        self.loop_overruns = 0
-        """Ticks that came more than half the silence timeout late (this host stalled)."""
-        self.frames_sent = 0
         self.bad_frames = 0
+        assert config.homing is not None  # check_bus refuses a device without
         self._homing = config.homing
         self._store = HomeStore(config.homing.state_path(config.name), config.name)
         self._require_homing(config.homing)
@@ -193,11 +189,10 @@ class DjiCanGroup(CableGroupBase):
             for m, c in zip(self._motors, record.cables, strict=True):
                 m.restore_ticks = c.last_rotor_ticks
         self._saved_s = -math.inf
-        self._started_s = clock()
-        self._thread = threading.Thread(target=self._run, name=f"dji_can:{config.name}", daemon=True)
-        self._thread.start()
+        self._started_s = self._clock()
+        owner.attach(self, loop_hz=options.loop_hz, stall_timeout_s=options.feedback_timeout_s)
         deadline = self._started_s + options.startup_timeout_s
-        while clock() < deadline and any(m.last_rx_s is None for m in self._motors):
+        while self._clock() < deadline and any(m.last_rx_s is None for m in self._motors):
             time.sleep(0.002)
         missing = [m for m in self._motors if m.last_rx_s is None]
         if missing:
@@ -279,41 +274,43 @@ class DjiCanGroup(CableGroupBase):
             self.make_safe()  # a hold is re-taken where the cables are now, not where they were lost
 
     def _on_close(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=1.0)
+        self._owner.detach(self)  # its slots go to zero; the last device out closes the bus
         if self._homed:
             self._save_home()  # the motors' last positions, for the check when the agent comes back
-        with contextlib.suppress(can.CanError):
-            self._send_currents({m.frame_id: {} for m in self._motors})  # zero torque on the way out
-        if self._own_bus:
-            self._bus.shutdown()
         if self._emulator is not None:
             self._emulator.close()
+
+    @property
+    def loop_overruns(self) -> int:
+        """Ticks of its bus that came late because this host stalled."""
+        return self._owner.loop_overruns
+
+    @property
+    def frames_sent(self) -> int:
+        """Command frames its bus has sent (every device's slots merged)."""
+        return self._owner.frames_sent
+
+    # --- BusMember: called by the bus owner's thread ----------------------------------------------
+    @property
+    def device_name(self) -> str:
+        return self._info.device
+
+    def bus_motors(self) -> list[tuple[str, str, int]]:
+        return [(m.name, m.kind, m.bus_id) for m in self._motors]
+
+    def feedback_ids(self) -> set[int]:
+        return set(self._by_feedback)
+
+    def bus_frame(self, msg: can.Message) -> None:
+        self._on_frame(msg)
+
+    def bus_send_failed(self, reason: str, now_s: float) -> None:
+        self._send_error, self._send_error_s = reason, now_s
 
     # --- the bus thread -------------------------------------------------------------------------
     @staticmethod
     def _describe(m: _Motor) -> str:
         return f"motor {m.name} ({m.kind} id {m.bus_id}, feedback 0x{m.feedback_id:03X})"
-
-    def _run(self) -> None:
-        """Once per period: take every frame that came, run the loops, send the commands."""
-        period = 1.0 / self._options.loop_hz
-        next_tick = self._clock() + period
-        last_tick = self._clock()
-        while not self._stop.wait(max(0.0, next_tick - self._clock())):
-            # one wake-up per period, not one per frame: a loaded machine keeps up better
-            while (msg := self._bus.recv(timeout=0.0)) is not None:
-                self._on_frame(msg)
-            now = self._clock()
-            if now - last_tick > self._options.feedback_timeout_s / 2:
-                # this host stalled: silence is judged from now on, once the bus has had time to speak
-                self.loop_overruns += 1
-                self._resumed_s = now
-            self._tick(now, min(now - last_tick, 10 * period))
-            last_tick = now
-            next_tick += period
-            if next_tick < now:
-                next_tick = now + period  # fell behind: skip ticks, do not burst
 
     def _on_frame(self, msg: can.Message) -> None:
         motor = self._by_feedback.get(msg.arbitration_id)
@@ -344,12 +341,13 @@ class DjiCanGroup(CableGroupBase):
             motor.last_rx_s = now
             self._last_stamp_s = max(self._last_stamp_s, stamp)
 
-    def _tick(self, now: float, dt_s: float) -> None:
+    def bus_tick(self, now: float, dt_s: float, resumed_s: float) -> dict[int, dict[int, int]]:
+        """Run the loops; this device's command slots for the period."""
         frames: dict[int, dict[int, int]] = {}
         with self._lock:
             for m in self._motors:
                 frames.setdefault(m.frame_id, {})
-                heard_s = max(m.last_rx_s or self._started_s, self._resumed_s)
+                heard_s = max(m.last_rx_s or self._started_s, resumed_s)
                 silent = m.last_rx_s is None or now - m.last_rx_s > self._options.feedback_timeout_s
                 if silent:
                     if self._problem is None and now - heard_s > self._options.feedback_timeout_s:
@@ -366,11 +364,7 @@ class DjiCanGroup(CableGroupBase):
                 force_n = m.loop.step(m.mode, m.setpoint, m.length_m(), m.speed_m_s(), dt_s)
                 current_a = m.transmission.current_a(force_n)
                 frames[m.frame_id][m.slot] = current_to_raw(m.spec, current_a)
-        try:
-            self._send_currents(frames)
-        except can.CanError as exc:
-            self._send_error = f"CAN send failed on {self._options.channel}: {exc}"
-            self._send_error_s = now
+        return frames
 
     def _safe_locked(self) -> None:
         """The thread's own immediate safe state on silence; poll then records the fault."""
@@ -380,28 +374,28 @@ class DjiCanGroup(CableGroupBase):
             else:
                 m.mode, m.setpoint = CableMode.RELAXED, 0.0
 
-    def _send_currents(self, frames: dict[int, dict[int, int]]) -> None:
-        for frame_id, slots in frames.items():
-            msg = can.Message(arbitration_id=frame_id, data=encode_command(slots), is_extended_id=False)
-            self._bus.send(msg)
-            self.frames_sent += 1
 
+def create(config: DeviceConfig, buses: BusOwners | None = None) -> DjiCanGroup:
+    """Join (or open) the bus named in `backends.dji_can` and start driving the device's motors.
 
-def create(config: DeviceConfig) -> DjiCanGroup:
-    """Open the bus named in `backends.dji_can` and start driving the device's motors."""
+    Devices built with one `buses` share the owner of each bus (spirob_fleet.backends.can_bus); without
+    it the device owns its bus alone.
+    """
     options = parse_options(config)
     check_bus(config)
+    buses = buses if buses is not None else BusOwners()
     emulator = None
     if options.emulate:
         loads = {(c.motor, c.bus_id): CableLoad(spool_radius_m=c.spool_radius_m, direction=c.direction)
                  for c in config.cables}
         emulator = MotorEmulator(options.channel, list(loads), loads=loads, seed=options.emulator_seed)
+
+    def open_bus() -> can.BusABC:
+        # only the bus's motors' feedback frames reach this process (the owner sets the filters)
+        return can.Bus(interface=options.interface, channel=options.channel, bitrate=options.bitrate)
+
     try:
-        # only our motors' feedback frames reach this process (in the kernel, where the interface can)
-        filters = [{"can_id": feedback_id(c.motor, c.bus_id), "can_mask": 0x7FF, "extended": False}
-                   for c in config.cables]
-        bus = can.Bus(interface=options.interface, channel=options.channel, bitrate=options.bitrate,
-                      can_filters=filters)
+        owner = buses.get(options.interface, options.channel, open_bus, options.loop_hz)
     except (can.CanError, OSError, ValueError, ImportError) as exc:
         if emulator is not None:
             emulator.close()
@@ -411,9 +405,9 @@ def create(config: DeviceConfig) -> DjiCanGroup:
             f"{options.bitrate}",
         ) from None
     try:
-        return DjiCanGroup(config, bus, options, emulator=emulator)
+        return DjiCanGroup(config, owner, options, emulator=emulator)
     except BaseException:
-        bus.shutdown()
+        owner.close_if_unused()
         if emulator is not None:
             emulator.close()
         raise

@@ -84,25 +84,28 @@ def _load_device(path: str, backend: str | None) -> Any:
 
 # --- agent / router / up ---------------------------------------------------------------------------
 def _cmd_agent(args: argparse.Namespace) -> int:
-    from spirob_fleet.fleet.runner import run_agent
+    from spirob_fleet.fleet.runner import run_agents
 
-    config = _load_device(args.device_file, args.backend)
+    configs = [_load_device(f, args.backend) for f in args.device_file]
     network = network_from_args(args)
     stop = _stop_on_signals()
 
     def ready(agent: Any) -> None:
         print(
-            f"agent {config.name} ready: backend {config.backend}, {agent._hz:g} Hz, fleet {network.fleet}",
+            f"agent {agent.name} ready: backend {agent.config.backend}, {agent._hz:g} Hz, "
+            f"fleet {network.fleet}",
             flush=True,
         )
 
     from spirob_fleet.recording.recorder import agent_recorder
 
-    # every agent can record a run into rerun when a mission asks it to ("record" op)
-    run_agent(
-        config, network, stop, telemetry_hz=args.telemetry_hz, on_ready=ready, recorder_factory=agent_recorder
+    # every agent can record a run into rerun when a mission asks it to ("record" op); the devices
+    # of one process share one owner per CAN bus
+    run_agents(
+        configs, network, stop, telemetry_hz=args.telemetry_hz, on_ready=ready,
+        recorder_factory=agent_recorder,
     )
-    print(f"agent {config.name} stopped", flush=True)
+    print(f"agent {', '.join(c.name for c in configs)} stopped", flush=True)
     return 0
 
 
@@ -134,6 +137,7 @@ def _cmd_up(args: argparse.Namespace) -> int:
     skip = set(args.skip or [])
     configs = [(f, load_device_file(f)) for f in files]
     configs = [(f, c) for f, c in configs if c.name not in skip]
+    groups = _bus_groups(configs, args.backend)
     router_net = FleetNetwork(fleet=args.fleet, mode=ZenohMode.ROUTER, listen=tuple(args.listen), connect=())
     stop = _stop_on_signals()
     router = open_session(router_net)
@@ -141,8 +145,8 @@ def _cmd_up(args: argparse.Namespace) -> int:
     try:
         print(f"router listening on {', '.join(router_net.listen)}", flush=True)
         local = [e.replace("0.0.0.0", "127.0.0.1") for e in router_net.listen]
-        for path, config in configs:
-            for label, cmd in _processes_for(path, config, args, local):
+        for group in groups:
+            for label, cmd in _processes_for(group, args, local):
                 children.append((label, subprocess.Popen(cmd)))
         print(
             f"started {len(children)} processes: {', '.join(n for n, _ in children)} (Ctrl-C stops all)",
@@ -162,10 +166,41 @@ def _cmd_up(args: argparse.Namespace) -> int:
         router.close()
 
 
-def _processes_for(path: Path, config: Any, args: argparse.Namespace, endpoints: list[str]) -> list:
-    """(label, argv) of the processes that serve one device file in `up`."""
+def _bus_groups(configs: list[tuple[Path, Any]], backend: str | None) -> list[list[tuple[Path, Any]]]:
+    """The device files `up` serves together: those on one CAN bus (with backend dji_can) share one
+    agent process and its bus owner; every other file has its own. Motors that collide across
+    files on one bus are refused here, naming both files."""
+    from spirob_fleet.backends.bus_plan import bus_of, cross_file_conflicts
     from spirob_fleet.device_config import DeviceKind
 
+    def runs_on(config: Any) -> str:
+        return backend if backend and config.kind is DeviceKind.CABLE_GROUP else config.backend
+
+    on_can = [(f, c) for f, c in configs if runs_on(c) == "dji_can"]
+    problems = cross_file_conflicts(on_can)
+    if problems:
+        raise ConfigError("these devices cannot share their CAN buses:\n  " + "\n  ".join(problems),
+                          hint="renumber the motors or move a device to another bus; "
+                               "`spirob-fleet check devices/` lists every conflict")
+    by_bus: dict[Any, list[tuple[Path, Any]]] = {}
+    groups: list[list[tuple[Path, Any]]] = []
+    for path, config in configs:
+        bus = bus_of(config) if runs_on(config) == "dji_can" else None
+        if bus is None:
+            groups.append([(path, config)])
+        elif bus in by_bus:
+            by_bus[bus].append((path, config))
+        else:
+            by_bus[bus] = [(path, config)]
+            groups.append(by_bus[bus])
+    return groups
+
+
+def _processes_for(group: list[tuple[Path, Any]], args: argparse.Namespace, endpoints: list[str]) -> list:
+    """(label, argv) of the processes that serve one group of device files in `up`."""
+    from spirob_fleet.device_config import DeviceKind
+
+    path, config = group[0]
     cli = [sys.executable, "-m", "spirob_fleet.cli"]
     if config.kind is DeviceKind.DRONE:
         # the drone area's own processes: the built-in vehicle (backend sim) and the MAVLink → Zenoh bridge
@@ -177,10 +212,11 @@ def _processes_for(path: Path, config: Any, args: argparse.Namespace, endpoints:
             )
         out.append((f"{config.name} (bridge)", [*cli, "drone", "bridge", "--device", str(path), *zenoh_args]))
         return out
-    cmd = [*cli, "agent", str(path), "--fleet", args.fleet, *(x for e in endpoints for x in ("--connect", e))]
+    files = [str(p) for p, _ in group]
+    cmd = [*cli, "agent", *files, "--fleet", args.fleet, *(x for e in endpoints for x in ("--connect", e))]
     if args.backend and config.kind is DeviceKind.CABLE_GROUP:
         cmd += ["--backend", args.backend]
-    return [(config.name, cmd)]
+    return [(" + ".join(c.name for _, c in group), cmd)]
 
 
 def _stop_children(children: list[tuple[str, subprocess.Popen]], timeout_s: float = 5.0) -> None:
@@ -309,7 +345,8 @@ def _cmd_cmd(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this area's subcommands to the CLI."""
     p = sub.add_parser("agent", help="run the Zenoh agent of one device file")
-    p.add_argument("device_file", help="devices/<name>.yaml")
+    p.add_argument("device_file", nargs="+",
+                   help="devices/<name>.yaml (several: one process, one owner per CAN bus they share)")
     p.add_argument("--backend", help="override the file's backend (e.g. ideal, sim, dji_can)")
     p.add_argument("--telemetry-hz", type=float, default=None, help="override the file's telemetry rate")
     _add_network(p)

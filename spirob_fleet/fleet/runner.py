@@ -16,6 +16,44 @@ from spirob_fleet.fleet.network import FleetNetwork, ZenohMode, open_session
 log = logging.getLogger(__name__)
 
 
+def run_agents(
+    configs: list[DeviceConfig],
+    network: FleetNetwork,
+    stop: threading.Event,
+    *,
+    recorder_factory: RecorderFactory | None = None,
+    telemetry_hz: float | None = None,
+    on_ready: Callable[[DeviceAgent], None] | None = None,
+) -> None:
+    """Serve several devices from this process, one agent each, until `stop` is set.
+
+    Their dji_can devices share one owner per CAN bus (spirob_fleet.backends.can_bus), so devices
+    whose motors share a command frame merge their currents instead of overwriting each other's.
+    """
+    from spirob_fleet.backends.can_bus import BusOwners
+
+    buses = BusOwners()
+    threads = []
+    errors: list[BaseException] = []
+
+    def serve(config: DeviceConfig) -> None:
+        try:
+            run_agent(config, network, stop, recorder_factory=recorder_factory, telemetry_hz=telemetry_hz,
+                      on_ready=on_ready, buses=buses)
+        except BaseException as exc:
+            errors.append(exc)
+            stop.set()
+
+    for config in configs:
+        thread = threading.Thread(target=serve, args=(config,), name=f"agent:{config.name}")
+        thread.start()
+        threads.append(thread)
+    for thread in threads:
+        thread.join()
+    if errors:
+        raise errors[0]
+
+
 def run_agent(
     config: DeviceConfig,
     network: FleetNetwork,
@@ -24,9 +62,10 @@ def run_agent(
     recorder_factory: RecorderFactory | None = None,
     telemetry_hz: float | None = None,
     on_ready: Callable[[DeviceAgent], None] | None = None,
+    buses: Any = None,
 ) -> None:
     """Build the backend, open a session, serve the device until `stop` is set; always cleans up."""
-    backend = create_backend(config)
+    backend = create_backend(config, buses=buses)
     try:
         session = open_session(network)
     except Exception:

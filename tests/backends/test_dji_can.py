@@ -16,6 +16,7 @@ import can
 import pytest
 
 from spirob_fleet.backends import dji_can
+from spirob_fleet.backends.can_bus import CanBusOwner
 from spirob_fleet.backends.dji_protocol import decode_command
 from spirob_fleet.backends.motor_emulator import CableLoad, MotorEmulator
 from spirob_fleet.cable import CableCommand, CableMode, GroupState, Lifecycle
@@ -317,7 +318,7 @@ def test_a_stall_of_this_host_is_not_taken_for_a_silent_motor() -> None:
 
     with MotorEmulator(channel, [("GM6020", 1)], seed=1) as emu:
         bus = can.Bus(interface="virtual", channel=channel)
-        group = dji_can.DjiCanGroup(cfg, bus, dji_can.parse_options(cfg), clock=clock)
+        group = dji_can.DjiCanGroup(cfg, CanBusOwner(bus, clock=clock), dji_can.parse_options(cfg))
         try:
             ready(group)
             run(group, 0.1)
