@@ -308,9 +308,8 @@ def _cmd_cmd(args: argparse.Namespace) -> int:
 
     with FleetClient.connect(network_from_args(args)) as client:
         if args.action == "estop":  # fleet-wide: any device name (e.g. `all`) will do
-            client.estop(args.reason)
-            print("emergency stop sent to fleet " + client.keys.fleet)
-            return 0
+            return _print_estop(client.estop_acked(args.reason, timeout_s=min(args.timeout_s, 1.5)),
+                                client.keys.fleet)
         try:
             client.wait_until(lambda: args.device in client.alive, args.timeout_s, f"device {args.device}")
         except TimeoutError:
@@ -340,6 +339,22 @@ def _cmd_cmd(args: argparse.Namespace) -> int:
             time.sleep(args.hold_s)
         print(json.dumps(result, indent=None))
         return 0
+
+
+def _print_estop(report: Any, fleet: str) -> int:
+    """Who stopped and who was not reached; non-zero if any live device did not acknowledge."""
+    print(f"emergency stop ({report.reason}) sent to fleet {fleet}")
+    for device in report.stopped:
+        print(f"  stopped      {device}")
+    for device, why in sorted(report.not_reached.items()):
+        print(f"  NOT REACHED  {device}: {why}")
+    if not report.stopped and not report.not_reached:
+        print("  no device was alive to acknowledge it")
+    if report.not_reached:
+        print(f"{len(report.not_reached)} device(s) did not acknowledge: stop them by hand (power off)",
+              file=sys.stderr)
+        return 1
+    return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -45,6 +45,8 @@ RecorderFactory = Callable[[str, str, Any], Any]
 """recorder_factory(run_dir, recording_id, group_info) → object with .state(), .event(), .close()."""
 
 MAX_TELEMETRY_HZ = 1000.0
+TWIN_CHECK_S = 1.0
+"""At start, how long to ask the fleet whether an agent of the same name is already alive."""
 COMMAND_YIELD_S = 0.02
 """A slow backend (a loaded simulation) pauses its loop this long at most to let a command in."""
 SLEEP_SPIN_S = 0.004
@@ -131,6 +133,7 @@ class DeviceAgent:
         import zenoh
 
         s, k = self._session, self.keys
+        self._refuse_a_twin()
         self._state_pub = s.declare_publisher(
             k.state(self.name), congestion_control=zenoh.CongestionControl.DROP
         )
@@ -157,6 +160,16 @@ class DeviceAgent:
         self._thread.start()
         self._declared.append(s.liveliness().declare_token(k.alive(self.name)))
         return self
+
+    def _refuse_a_twin(self) -> None:
+        """Two agents under one name would both obey every command: refuse to start beside a live one."""
+        for reply in self._session.liveliness().get(self.keys.alive(self.name), timeout=TWIN_CHECK_S):
+            if reply.ok is not None:
+                self.backend.close()
+                raise ConfigError(
+                    f"a device named {self.name!r} is already alive in fleet {self.keys.fleet!r}",
+                    hint="stop the other agent first, or give this device file another name",
+                )
 
     def close(self) -> None:
         """Stop the loop, undeclare everything, close the recorder and the backend (safe state first)."""
@@ -407,13 +420,19 @@ class DeviceAgent:
             reason = str(codec.decode_json(sample.payload.to_bytes()).get("reason") or "no reason given")
         except ValueError:
             reason = sample.payload.to_bytes().decode(errors="replace") or "no reason given"
+        self.estop(reason)
+
+    def estop(self, reason: str) -> None:
+        """Emergency stop: the safe state, then the latched fault (the broadcast's and the acked op's)."""
         with self._lock:
+            repeated = self.estop_reason == reason  # the broadcast and the acked op of one e-stop
             self.estop_reason = reason
             self.watchdog.disarm()
             self.backend.make_safe()
             if self.backend.lifecycle is not Lifecycle.FAULT:
                 self.backend.deactivate()
-        self.publish_event(Event("estop", f"emergency stop: {reason}", {"reason": reason}))
+        if not repeated:
+            self.publish_event(Event("estop", f"emergency stop: {reason}", {"reason": reason}))
 
     def _on_mount_pose(self, sample: Any) -> None:
         try:

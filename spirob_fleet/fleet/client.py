@@ -44,6 +44,19 @@ class TelemetryStats:
     last_rx_s: float = 0.0
 
 
+ESTOP_ACK_TIMEOUT_S = 1.5
+"""How long an acknowledged e-stop waits for each device's reply."""
+
+
+@dataclass(frozen=True)
+class EstopReport:
+    """Who acknowledged an emergency stop, and who was not reached (device → why)."""
+
+    reason: str
+    stopped: tuple[str, ...]
+    not_reached: dict[str, str]
+
+
 class FleetClient:
     """A view of a fleet on a Zenoh session (the session is closed here only if `connect` opened it)."""
 
@@ -380,3 +393,29 @@ class FleetClient:
             codec.encode_json({"reason": reason, "wall_s": time.time()}),
             congestion_control=zenoh.CongestionControl.BLOCK,
         )
+
+    def estop_acked(self, reason: str = "emergency stop",
+                    timeout_s: float = ESTOP_ACK_TIMEOUT_S) -> EstopReport:
+        """The fleet-wide stop, then the same stop as a command to every live device, which each must
+        acknowledge within `timeout_s`: who stopped, and who was not reached (with why)."""
+        self.estop(reason)
+        with contextlib.suppress(Exception):  # the live set as the routers see it now, not only as heard
+            self._fetch_alive(timeout_s=min(0.5, timeout_s))
+        devices = self.devices()
+        results: dict[str, str | None] = {}
+
+        def ask(device: str) -> None:
+            try:
+                self.command(device, "estop", timeout_s=timeout_s, reason=reason)
+                results[device] = None
+            except Exception as exc:  # any failure to confirm is "not reached", with its cause
+                results[device] = str(exc).splitlines()[0] or type(exc).__name__
+
+        threads = [threading.Thread(target=ask, args=(d,), name=f"estop:{d}") for d in devices]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(timeout_s + 5.0)
+        stopped = tuple(sorted(d for d in devices if d in results and results[d] is None))
+        missed = {d: results.get(d) or "no answer" for d in devices if d not in stopped}
+        return EstopReport(reason=reason, stopped=stopped, not_reached=missed)

@@ -31,6 +31,7 @@ SCENE_OPS: dict[str, str] = {
 """Scene operations of simulated backends: op name → backend method (optional on a backend)."""
 
 ALLOWED_IN_ESTOP = {
+    "estop",
     "reset",
     "info",
     "state",
@@ -65,6 +66,7 @@ class OpHandler:
             "activate": self._activate,
             "deactivate": self._deactivate,
             "home": self._home,
+            "estop": self._estop,
             "reset": self._reset,
             "safe": self._safe,
             "cables": self._cables,
@@ -139,6 +141,12 @@ class OpHandler:
     def _activate(self, req: dict, events: list[Event]) -> dict:
         self.agent.backend.activate()
         return {}
+
+    def _estop(self, req: dict, events: list[Event]) -> dict:
+        """The acknowledged emergency stop: done when this reply leaves (spirob-fleet cmd all estop)."""
+        reason = req.get("reason")
+        self.agent.estop(str(reason) if reason else "emergency stop")
+        return {"stopped": True, "reason": self.agent.estop_reason}
 
     def _home(self, req: dict, events: list[Event]) -> dict:
         """Start homing (an operator-homed device: with confirm_straight true); the status as it is."""
