@@ -15,7 +15,8 @@ Both take the device file's default `LoopGains` (or `--gains` JSON) and the emul
 `CableLoad` (3 N preload, 200 N/m, 2 N·s/m). Each trial draws, from the seed, the motor
 (GM6020 / M2006), the spool direction, the emulator seed and the step in [-40, -5] ∪ [5, 20] mm
 (pull in or pay out from the cable's resting length, the whole range a 0.1 m-limited cable takes
-in a first move). Figures per trial: 10–90 % rise time, overshoot (% of the step), 2 % settling
+in a first move). The emulator's curve is timed by the device's clock (the feedback frames' stamps).
+Figures per trial: 10–90 % rise time, overshoot (% of the step), 2 % settling
 time, and the RMS gap between the two curves over the window, as a fraction of the step. The
 verdict: rise and settling times within 10 % of each other and the RMS gap under 10 % of the step.
 
@@ -29,9 +30,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import secrets
+import shutil
 import sys
+import tempfile
 import time
 import uuid
 from pathlib import Path
@@ -58,11 +62,12 @@ LIMITS = {"min_length_m": -0.1, "max_length_m": 0.1, "max_speed_m_s": 0.2, "max_
 TOLERANCE = 0.10
 
 
-def config(kind: str, direction: int, channel: str, gains: LoopGains) -> DeviceConfig:
-    """A one-cable dji_can device on the virtual bus."""
+def config(kind: str, direction: int, channel: str, gains: LoopGains, state_dir: Path) -> DeviceConfig:
+    """A one-cable dji_can device on the virtual bus (homed by 'operator': the emulated arm is straight)."""
     return DeviceConfig.model_validate({
         "name": "step_arm", "kind": "cable_group", "design": "fig3_planar", "backend": "dji_can",
         "backends": {"dji_can": {"interface": "virtual", "channel": channel, "feedback_timeout_s": 0.5}},
+        "homing": {"method": "operator", "state_file": str(state_dir / f"{channel}.home.json")},
         "loop": gains.model_dump(),
         "cables": [{"name": "c", "motor": kind, "bus_id": 1, "spool_radius_m": SPOOL_RADIUS_M,
                     "direction": direction, "limits": LIMITS}],
@@ -105,6 +110,7 @@ def emulator_response(cfg: DeviceConfig, load: CableLoad, step_m: float,
     with MotorEmulator(channel, [(kind, 1)], loads={(kind, 1): load}, seed=seed):
         group = dji_can.create(cfg)
         try:
+            group.home(confirm_straight=True)
             group.activate()
             end = time.monotonic() + SETTLE_BEFORE_S
             while time.monotonic() < end:
@@ -112,11 +118,15 @@ def emulator_response(cfg: DeviceConfig, load: CableLoad, step_m: float,
                 state = group.poll(time.monotonic())
             start = state.cables[0].length_m
             group.command([CableCommand(cable=0, mode=CableMode.POSITION, setpoint=start + step_m)])
-            t0 = time.monotonic()
+            # time on the device's clock (the feedback frames' stamps, the emulator's time): a stall of
+            # this loaded host then delays the curve's samples, not the motion they describe
+            t0, wall_end = state.stamp_s, time.monotonic() + WINDOW_S + 1.0
             times, lengths = [], []
-            while (now := time.monotonic()) - t0 < WINDOW_S:
-                state = group.poll(now)
-                times.append(now - t0)
+            while time.monotonic() < wall_end:
+                state = group.poll(time.monotonic())
+                if state.stamp_s - t0 > WINDOW_S:
+                    break
+                times.append(state.stamp_s - t0)
                 lengths.append(state.cables[0].length_m - start)
                 time.sleep(SAMPLE_S)
         finally:
@@ -142,13 +152,14 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     gains = LoopGains.model_validate(json.loads(args.gains)) if args.gains else LoopGains()
     rng = np.random.default_rng(args.seed)
     load = CableLoad(spool_radius_m=SPOOL_RADIUS_M)
+    state_dir = Path(tempfile.mkdtemp(prefix="loop-step-homes-"))
     trials = []
     for k in range(args.trials):
         kind = str(rng.choice(["GM6020", "M2006"]))
         direction = int(rng.choice([1, -1]))
         step_m = float(rng.uniform(-0.040, -0.005) if rng.random() < 2 / 3 else rng.uniform(0.005, 0.020))
         emu_seed = int(rng.integers(0, 2**31))
-        cfg = config(kind, direction, f"loop-step-{uuid.uuid4().hex}", gains)
+        cfg = config(kind, direction, f"loop-step-{uuid.uuid4().hex}", gains, state_dir)
         trial_load = CableLoad(spool_radius_m=SPOOL_RADIUS_M, direction=direction)
         ts, ys = sim_response(cfg, trial_load, step_m)
         te, ye = emulator_response(cfg, trial_load, step_m, emu_seed)
@@ -169,6 +180,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
               f"| {'ok' if ok else 'OUTSIDE 10 %'}")
     load_figures = {"preload_n": load.preload_n, "stiffness_n_m": load.stiffness_n_m,
                     "damping_n_s_m": load.damping_n_s_m}
+    shutil.rmtree(state_dir, ignore_errors=True)
     return {"gains": gains.model_dump(), "load": load_figures,
             "spool_radius_m": SPOOL_RADIUS_M, "seed": args.seed, "trials": trials}
 
@@ -230,7 +242,8 @@ def main() -> None:
     for t in out["trials"]:
         del t["_curves"]
     out.update(summary=summary, plot=str(png.relative_to(ROOT)) if plotted else None,
-               host={"python": platform.python_version(), "machine": platform.machine()})
+               host={"python": platform.python_version(), "machine": platform.machine(),
+                     "load_avg_1min": os.getloadavg()[0]})
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1) + "\n")
     print("summary:", json.dumps(summary), "| plot:", out["plot"] or "matplotlib not installed")
