@@ -14,12 +14,13 @@ from typing import Any
 
 import can
 import pytest
+from dji_rig import run
 
 from spirob_fleet.backends import dji_can
 from spirob_fleet.backends.can_bus import CanBusOwner
 from spirob_fleet.backends.dji_protocol import decode_command
 from spirob_fleet.backends.motor_emulator import CableLoad, MotorEmulator
-from spirob_fleet.cable import CableCommand, CableMode, GroupState, Lifecycle
+from spirob_fleet.cable import CableCommand, CableMode, Lifecycle
 from spirob_fleet.device_config import DeviceConfig, load_device_file
 from spirob_fleet.errors import ConfigError, DeviceFault
 from spirob_fleet.motors import GM6020, M2006
@@ -68,15 +69,6 @@ def rig(cfg: DeviceConfig, *, silent_at_start: tuple[str, int] | None = None) ->
             group.close()
     finally:
         emulator.close()
-
-
-def run(group: dji_can.DjiCanGroup, seconds: float) -> GroupState:
-    end = time.monotonic() + seconds
-    state = group.poll(time.monotonic())
-    while time.monotonic() < end:
-        time.sleep(0.002)
-        state = group.poll(time.monotonic())
-    return state
 
 
 # --- device-file checks ----------------------------------------------------------------------------

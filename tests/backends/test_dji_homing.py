@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from dji_rig import run
 
 from spirob_fleet.backends import dji_can
 from spirob_fleet.backends.dji_home import nearest_turn
@@ -30,15 +31,6 @@ def config(homing: dict[str, Any], state_file: Path, channel: str) -> DeviceConf
     })
 
 
-def run(group: dji_can.DjiCanGroup, seconds: float) -> GroupState:
-    end = time.monotonic() + seconds
-    state = group.poll(time.monotonic())
-    while time.monotonic() < end:
-        time.sleep(0.002)
-        state = group.poll(time.monotonic())
-    return state
-
-
 def run_until_homed(group: dji_can.DjiCanGroup, timeout_s: float) -> GroupState:
     end = time.monotonic() + timeout_s
     state = group.poll(time.monotonic())
@@ -46,6 +38,16 @@ def run_until_homed(group: dji_can.DjiCanGroup, timeout_s: float) -> GroupState:
         time.sleep(0.002)
         state = group.poll(time.monotonic())
     return state
+
+
+def pulled_in(cfg: DeviceConfig, length_m: float) -> dji_can.DjiCanGroup:
+    """The device homed (the emulated arm starts straight), active, and its cable held at `length_m`."""
+    group = dji_can.create(cfg)
+    group.home(confirm_straight=True)
+    group.activate()
+    group.command([CableCommand(cable="c", mode=CableMode.POSITION, setpoint=length_m)])
+    run(group, 1.5)
+    return group
 
 
 @pytest.fixture
@@ -138,12 +140,9 @@ def test_a_failed_search_leaves_the_device_unhomed(tmp_path: Path, channel: str,
 def test_a_restart_with_the_arm_curled_keeps_its_home_and_limits(tmp_path: Path, channel: str,
                                                                   emulator: MotorEmulator) -> None:
     cfg = config({"method": "operator"}, tmp_path / "h.json", channel)
-    group = dji_can.create(cfg)
+    group = pulled_in(cfg, -0.08)
     try:
-        group.home(confirm_straight=True)
-        group.activate()
-        group.command([CableCommand(cable="c", mode=CableMode.POSITION, setpoint=-0.08)])
-        assert run(group, 1.5).cables[0].length_m == pytest.approx(-0.08, abs=0.001)
+        assert run(group, 0.01).cables[0].length_m == pytest.approx(-0.08, abs=0.001)
         emulator.freeze()  # the agent restarts; the motors do not move meanwhile
     finally:
         group.close()
@@ -168,14 +167,7 @@ def test_a_restart_with_the_arm_curled_keeps_its_home_and_limits(tmp_path: Path,
 def test_a_motor_that_turned_while_the_agent_was_down_needs_homing_again(
         tmp_path: Path, channel: str, emulator: MotorEmulator) -> None:
     cfg = config({"method": "operator"}, tmp_path / "h.json", channel)
-    group = dji_can.create(cfg)
-    try:
-        group.home(confirm_straight=True)
-        group.activate()
-        group.command([CableCommand(cable="c", mode=CableMode.POSITION, setpoint=-0.05)])
-        run(group, 1.0)
-    finally:
-        group.close()  # zero torque: the elastic arm unwinds the spool while no agent counts its turns
+    pulled_in(cfg, -0.05).close()  # zero torque: the elastic arm unwinds while no agent counts its turns
     time.sleep(0.5)
     again = dji_can.create(cfg)
     try:
