@@ -23,6 +23,9 @@ from pydantic import BaseModel, ConfigDict, Field
 from spirob_fleet.cable.models import CableMode
 from spirob_fleet.drivetrain.transmission import Transmission
 
+_RELAXED, _FORCE, _POSITION = CableMode.RELAXED, CableMode.FORCE, CableMode.POSITION  # fast to compare
+_isfinite = math.isfinite
+
 
 class LoopGains(BaseModel):
     """The tuning of every cable loop of a device, as bandwidths (rad/s): the device file's `loop`."""
@@ -76,14 +79,15 @@ class CableLoop:
         if mode is not self._last_mode:
             self._integral_n = self.last_force_n
             self._last_mode = mode
-        if mode is CableMode.RELAXED:
+        hi, lo = self._max_pull_n, -self._max_push_n
+        if mode is _RELAXED:
             force = 0.0
-        elif mode is CableMode.FORCE:
+        elif mode is _FORCE:
             force = setpoint
-        elif not (math.isfinite(setpoint) and math.isfinite(length_m) and math.isfinite(speed_m_s)):
+        elif not (_isfinite(setpoint) and _isfinite(length_m) and _isfinite(speed_m_s)):
             force = 0.0  # a loop that cannot see its cable must not drive it
         else:
-            if mode is CableMode.POSITION:
+            if mode is _POSITION:
                 speed_ref = self._kpos_1_s * (setpoint - length_m)
                 limit = self._max_speed_m_s
                 speed_ref = limit if speed_ref > limit else -limit if speed_ref < -limit else speed_ref
@@ -91,10 +95,9 @@ class CableLoop:
                 speed_ref = setpoint
             error = speed_m_s - speed_ref  # paying out faster than asked → pull harder
             integral = self._integral_n + self._ki_n_m * error * dt_s
-            hi, lo = self._max_pull_n, -self._max_push_n
-            self._integral_n = hi if integral > hi else lo if integral < lo else integral
-            force = self._kp_n_s_m * error + self._integral_n
-        hi, lo = self._max_pull_n, -self._max_push_n
+            integral = hi if integral > hi else lo if integral < lo else integral
+            self._integral_n = integral
+            force = self._kp_n_s_m * error + integral
         force = hi if force > hi else lo if force < lo else force
         self.last_force_n = force
         return force

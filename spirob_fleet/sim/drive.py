@@ -51,18 +51,19 @@ class CableDrive:
             for t, rest in zip(spool.tendon_ids, self._rest_length[m], strict=True):
                 model.tendon_range[t] = (0.0, rest)
         self._qpos, self._qvel, self._ctrl = data.qpos, data.qvel, data.ctrl
-        self._plan = [(s.qpos_adr, s.dof_adr, s.actuator_id, bank.transmissions[m])
-                      for m, s in enumerate(self.spools)]
+        # travel (m pulled in) → motor angle, and motor torque → pull, by the transmission's linear maps
+        self._plan = [(s.qpos_adr, s.dof_adr, s.actuator_id, bank.transmissions[m].output_rad(-1.0),
+                       bank.transmissions[m].force_n(1.0)) for m, s in enumerate(self.spools)]
 
     def step(self, dt_s: float) -> None:
         """One motor tick: spool state in, firmware, pulling force out."""
         bank = self.bank
         qpos, qvel, ctrl = self._qpos, self._qvel, self._ctrl
         angle, speed, tick = bank.angle, bank.speed, bank.tick
-        for m, (qa, da, act, t) in enumerate(self._plan):
-            angle[m] = t.output_rad(-qpos[qa])
-            speed[m] = t.output_rad_s(-qvel[da])
-            ctrl[act] = t.force_n(tick(m, dt_s))
+        for m, (qa, da, act, rad_per_m, n_per_nm) in enumerate(self._plan):
+            angle[m] = rad_per_m * float(qpos[qa])
+            speed[m] = rad_per_m * float(qvel[da])
+            ctrl[act] = n_per_nm * tick(m, dt_s)
 
     # --- for telemetry and tests --------------------------------------------------------------
     def cable_length_m(self) -> np.ndarray:

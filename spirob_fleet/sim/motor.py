@@ -55,7 +55,9 @@ class MotorBank:
         self.current = [0.0] * n
         self.mode = [CableMode.RELAXED] * n
         self.setpoint = [0.0] * n  # cable units: m, m/s or N by mode
-        self._const = [(t, loop, s.max_speed_rpm * 2 * math.pi / 60, s.max_current_a, s.torque_constant_nm_a,
+        # the transmission is linear: its maps at 1 are its factors (the per-tick path calls no method)
+        self._const = [(t.length_m(1.0), t.speed_m_s(1.0), t.current_a(1.0), loop.step,
+                        s.max_speed_rpm * 2 * math.pi / 60, s.max_current_a, s.torque_constant_nm_a,
                         s.friction_nm) for t, loop, s in zip(transmissions, self.loops, specs, strict=True)]
 
     # --- arrays for sensors and tests ---------------------------------------------------------
@@ -91,10 +93,10 @@ class MotorBank:
 
     def tick(self, i: int, dt_s: float) -> float:
         """Run motor i's loop and driver for one tick; returns its net output torque (N·m, own sense)."""
-        t, loop, w_max, i_max, kt, friction = self._const[i]
+        m_per_rad, m_s_per_rad_s, a_per_n, loop_step, w_max, i_max, kt, friction = self._const[i]
         w = self.speed[i]
-        force = loop.step(self.mode[i], self.setpoint[i], t.length_m(self.angle[i]), t.speed_m_s(w), dt_s)
-        cmd = t.current_a(force)
+        force = loop_step(self.mode[i], self.setpoint[i], m_per_rad * self.angle[i], m_s_per_rad_s * w, dt_s)
+        cmd = a_per_n * force
         # the driver's limit and the torque-speed line of the supply
         ratio = w / w_max
         hi = i_max * (1.0 - ratio)
