@@ -11,7 +11,8 @@ backends:
   # time on this 2-core machine; see benchmarks/sim_speed.py), so the live mission's simulation keeps up
   sim: {table: false, friction_cone: pyramidal}
   ideal: {}
-  dji_can: {interface: socketcan, channel: can0, bitrate: 1000000}
+  # on the drone's own computer: its can0 is not the bench's can0 (`spirob-fleet check` keeps them apart)
+  dji_can: {host: drone, interface: socketcan, channel: can0, bitrate: 1000000}
 cables:
   - name: c1
     motor: M2006
@@ -29,6 +30,8 @@ cables:
     spool_radius_m: 0.01
     limits: {min_length_m: -0.2, max_length_m: 0.05, max_speed_m_s: 0.2, max_tension_n: 60.0}
 # Under a drone, relaxing lets the arm uncurl and hang instead of holding a load it may drop badly.
+# Under the drone the arm hangs straight by its own weight: the operator confirms it (HARDWARE.md).
+homing: {method: operator}
 safe_action: relax
 watchdog_s: 0.5
 telemetry_hz: 200

@@ -31,6 +31,7 @@ SCENE_OPS: dict[str, str] = {
 """Scene operations of simulated backends: op name → backend method (optional on a backend)."""
 
 ALLOWED_IN_ESTOP = {
+    "estop",
     "reset",
     "info",
     "state",
@@ -64,6 +65,8 @@ class OpHandler:
         self._table = {
             "activate": self._activate,
             "deactivate": self._deactivate,
+            "home": self._home,
+            "estop": self._estop,
             "reset": self._reset,
             "safe": self._safe,
             "cables": self._cables,
@@ -138,6 +141,25 @@ class OpHandler:
     def _activate(self, req: dict, events: list[Event]) -> dict:
         self.agent.backend.activate()
         return {}
+
+    def _estop(self, req: dict, events: list[Event]) -> dict:
+        """The acknowledged emergency stop: done when this reply leaves (spirob-fleet cmd all estop)."""
+        reason = req.get("reason")
+        self.agent.estop(str(reason) if reason else "emergency stop")
+        return {"stopped": True, "reason": self.agent.estop_reason}
+
+    def _home(self, req: dict, events: list[Event]) -> dict:
+        """Start homing (an operator-homed device: with confirm_straight true); the status as it is."""
+        backend = self.agent.backend
+        if not hasattr(backend, "home"):
+            raise codec.NotSupported(f"{self.agent.name} has no cables to home", device=self.agent.name)
+        confirm = req.get("confirm_straight", False)
+        if not isinstance(confirm, bool):
+            raise CommandError(f"{self.agent.name}: confirm_straight must be true or false",
+                               device=self.agent.name)
+        if not req.get("status_only", False):
+            backend.home(confirm_straight=confirm)
+        return backend.home_status()
 
     def _deactivate(self, req: dict, events: list[Event]) -> dict:
         self.agent.watchdog.disarm()

@@ -66,6 +66,7 @@ def _dji_config(kind: str, channel: str, timeout_s: float) -> DeviceConfig:
         "name": f"arm_{kind.lower()}", "kind": "cable_group", "design": "fig3_planar", "backend": "dji_can",
         "backends": {"dji_can": {"interface": "virtual", "channel": channel,
                                  "feedback_timeout_s": timeout_s}},
+        "homing": {"method": "operator"},
         "cables": [
             {"name": "left", "motor": kind, "bus_id": 1, "spool_radius_m": 0.015, "limits": limits},
             {"name": "right", "motor": kind, "bus_id": 2, "spool_radius_m": 0.015, "direction": -1,
@@ -86,6 +87,7 @@ def dji_rig(kind: str, timeout_s: float = 0.5, seed: int = 7) -> Iterator[Rig]:
     emulator = MotorEmulator(channel, [(kind, 1), (kind, 2)], loads=loads, seed=seed)
     try:
         group = dji_can.create(_dji_config(kind, channel, timeout_s))
+        group.home(confirm_straight=True)  # the emulated arm starts straight
         try:
             yield Rig(
                 group=group,
@@ -185,13 +187,7 @@ def sim_planar() -> Iterator[Rig]:
     config = load_device_file(DEVICES / "planar_arm.yaml").model_copy(update={"backend": "sim"})
     group = sim.create(config)
     try:
-        gap = (
-            "the simulated arm's speed loop falls short against the arm: pulling in at 2 cm/s with the "
-            "other cable held reaches ~1.3 cm/s, paying out ~1.0 cm/s (the elastic layer alone pulls "
-            "the cable out); the emulators, with no arm, meet the contract"
-        )
-        yield Rig(group=group, step=simulated_step(group), elastic_load=True, position_tolerance_m=0.001,
-                  known_gaps={"test_speed_mode_moves_the_cable_the_commanded_way": gap})
+        yield Rig(group=group, step=simulated_step(group), elastic_load=True, position_tolerance_m=0.001)
     finally:
         group.close()
 
