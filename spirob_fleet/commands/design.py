@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from spirob_fleet.commands import design_predict
 from spirob_fleet.errors import ConfigError
 
 _SPEC_FLAGS: tuple[tuple[str, str, float, str], ...] = (
@@ -54,6 +55,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--stl", type=Path, help="write the 3-D body as binary STL (mm)")
     p.add_argument("--bed-mm", type=float, help="split into print segments that fit this square bed")
     p.add_argument("--out", type=Path, help="folder for <name>.svg, <name>.stl and <name>.json")
+    design_predict.add_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -182,12 +184,18 @@ def _design_one(name: str, spec: Any, args: argparse.Namespace) -> dict[str, Any
         "segments": [dataclasses.asdict(s) for s in segments or []],
         "files": files,
     }
+    if args.predict:
+        prediction, model, sets = design_predict.prediction_record(design, args)
+        record["prediction"] = prediction
+        files.update(design_predict.write_prediction_files(name, prediction, model, sets, args))
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / f"{name}.json").write_text(json.dumps(record, indent=2) + "\n")
         files["json"] = str(args.out / f"{name}.json")
     if not args.json:
         _print_table(design, segments, sys.stdout)
+        if args.predict:
+            design_predict.print_prediction(record["prediction"])
         for kind, path in files.items():
             print(f"  wrote {kind}: {path}")
         print()
@@ -202,6 +210,13 @@ def run(args: argparse.Namespace) -> int:
         for name, spec in PRESETS.items():
             print(f"{name:15} {spec.model_dump_json(exclude_none=True)}")
         return 0
+    if args.for_objects is not None:
+        if args.preset or args.all or args.predict:
+            raise ConfigError("--for-objects searches designs; it takes no preset, --all or --predict",
+                              hint="e.g. --for-objects 20-120mm --load-kg 2 --length-m 0.45")
+        return design_predict.run_inverse(args)
+    if args.png is not None and not args.predict:
+        raise ConfigError("--png draws a prediction", hint="add --predict")
     if args.all:
         if args.preset or args.svg or args.stl:
             raise ConfigError("--all designs every preset; it takes no preset name, --svg or --stl",

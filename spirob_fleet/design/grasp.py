@@ -115,11 +115,19 @@ class Hold:
 
 
 def best_hold(chain: JointChain, diameter_m: float, tension_n: float) -> Hold:
-    """The wrap of this object that holds the largest load at the given tension."""
+    """The wrap of this object that holds the largest load at the given tension.
+
+    For each last unit k only the shortest grasping wrap is tried: a longer one adds joints that must
+    hold and none that helps, since the load bears at the quarter turn from unit k.
+    """
     if not (math.isfinite(tension_n) and tension_n > 0):
         raise DesignError(f"cable tension must be > 0 N, got {tension_n:g}")
     best = Hold(diameter_m, None, 0.0)
+    seen: set[int] = set()
     for wrap in wraps(chain, diameter_m):
+        if wrap.last_unit in seen:
+            continue
+        seen.add(wrap.last_unit)
         load = hold_force_n(chain, diameter_m, wrap, tension_n)
         if best.wrap is None or load > best.load_n:
             best = Hold(diameter_m, wrap, load)
@@ -137,7 +145,10 @@ class GraspRange:
 
 
 def _graspable(chain: JointChain, diameter_m: float) -> bool:
-    return bool(wraps(chain, diameter_m))
+    """Whether some run of conforming units covers more than π (each maximal run checked once)."""
+    _, half, need = _half_angles(chain, diameter_m)
+    breaks = np.flatnonzero(need > chain.bend_limit_rad) + 1  # a run ends where a joint cannot turn enough
+    return any(2.0 * float(run.sum()) > math.pi for run in np.split(half, breaks))
 
 
 def _edge(chain: JointChain, inside_m: float, outside_m: float) -> float:

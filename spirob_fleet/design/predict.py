@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from spirob_fleet.design.chain import JointChain, Variant, joint_chain
-from spirob_fleet.design.grasp import STANDARD_GRAVITY_M_S2, best_hold, grasp_range, wraps
+from spirob_fleet.design.grasp import best_hold, grasp_range, wraps
 from spirob_fleet.design.model import SpiralDesign
 from spirob_fleet.design.reach import area_m2, envelope_m, reachable_points_m, tip_points_m
 from spirob_fleet.errors import DesignError
@@ -150,7 +150,3 @@ def predict(design: SpiralDesign, stiffness_nm_rad: Sequence[float], *, variant:
     return predict_chain(chain, tension_n=tension_n, diameters_m=diameters_m,
                          cells_per_length=cells_per_length)
 
-
-def load_kg_to_n(load_kg: float) -> float:
-    """A mass to the weight it hangs with (standard gravity)."""
-    return load_kg * STANDARD_GRAVITY_M_S2

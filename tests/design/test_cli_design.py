@@ -39,3 +39,28 @@ def test_bad_input_is_a_message_not_a_traceback() -> None:
     assert "b=-0.1" in out.stderr and "Traceback" not in out.stderr
     out = _cli("nosuchrobot")
     assert out.returncode == 2 and "fig3_planar" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_predict_writes_json_and_png(tmp_path: Path) -> None:
+    out = _cli("fig2d_taper15", "--predict", "--json", "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    prediction = json.loads(out.stdout)["prediction"]
+    assert 0 < prediction["smallest_diameter_m"] < prediction["largest_diameter_m"]
+    assert prediction["max_load_kg"] > 0 and prediction["envelope_fit"]["rms_log_residual"] < 0.15
+    assert (tmp_path / "fig2d_taper15.prediction.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert json.loads((tmp_path / "fig2d_taper15.prediction.json").read_text()) == prediction
+
+
+def test_prediction_and_inverse_input_errors_are_messages() -> None:
+    cases = [
+        (("fig2d_taper15", "--predict", "--tension-n", "-5"), "tension"),
+        (("fig2d_taper15", "--png", "x.png"), "--predict"),
+        (("--for-objects", "big", "--load-kg", "2", "--length-m", "0.45"), "not a range"),
+        (("--for-objects", "120-20mm", "--load-kg", "2", "--length-m", "0.45"), "smallest < largest"),
+        (("--for-objects", "20-120mm", "--length-m", "0.45"), "--load-kg"),
+        (("fig3_planar", "--for-objects", "20-120mm", "--load-kg", "2"), "no preset"),
+    ]
+    for args, needle in cases:
+        out = _cli(*args)
+        assert out.returncode == 2, (args, out.stderr)
+        assert needle in out.stderr and "Traceback" not in out.stderr, (args, out.stderr)
