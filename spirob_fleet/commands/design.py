@@ -217,6 +217,8 @@ def run(args: argparse.Namespace) -> int:
         return design_predict.run_inverse(args)
     if args.png is not None and not args.predict:
         raise ConfigError("--png draws a prediction", hint="add --predict")
+    if args.png is not None and args.all:
+        raise ConfigError("--png names one file; --all predicts every preset", hint="use --out DIR")
     if args.all:
         if args.preset or args.svg or args.stl:
             raise ConfigError("--all designs every preset; it takes no preset name, --svg or --stl",

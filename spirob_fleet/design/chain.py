@@ -62,7 +62,8 @@ class JointChain:
 def joint_chain(
     design: SpiralDesign, stiffness_nm_rad: Sequence[float], variant: Variant = "spirob"
 ) -> JointChain:
-    """The chain of a design (2-cable, or a 3-cable arm curled in the plane of one cable).
+    """The chain of a design (2-cable; a 3-cable arm is taken curling in its units' x-y plane, pulled by
+    the cable farthest from the axis in y).
 
     `stiffness_nm_rad` holds the n − 1 joints' bending stiffness (the sim's elastic-layer model,
     `spirob_fleet.sim.elastic.joint_elastics`, is the one to pass: one model for sim and prediction).
