@@ -161,14 +161,17 @@ def main() -> int:
         "smallest_mm": _versus(r15["smallest_mm"], PAPER_15["smallest_mm"]),
         "largest_mm": _versus(r15["largest_mm"], PAPER_15["largest_mm"]),
         "max_load_kg": _versus(r15["max_load_kg"], PAPER_15["load_kg"]),
-        "mass_g": _versus(r15["mass_kg"] * 1000, PAPER_15["mass_g"]),
     }
+    # not a result: spec.py's fill_fraction (0.11) was chosen to make this robot weigh the paper's 38.4 g
+    calibrated = {"mass_g": _versus(r15["mass_kg"] * 1000, PAPER_15["mass_g"])}
     print("trends: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in trends.items()))
     for key, v in versus.items():
         print(f"15° robot {key}: model {v['model']:.2f} vs paper {v['paper']:g} ({v['relative_error']:+.0%}) "
               f"{'within' if v['within_20pct'] else 'OUTSIDE'} 20 %")
+    print(f"15° robot mass {calibrated['mass_g']['model']:.1f} g vs paper 38.4 g: calibrated "
+          "(fill fraction), not a prediction")
     out = {"tension_n": args.tension_n, "cells_per_length": args.cells, "designs": rows, "trends": trends,
-           "taper15_vs_paper": versus, "paper": PAPER_15}
+           "taper15_vs_paper": versus, "taper15_calibrated_to_paper": calibrated, "paper": PAPER_15}
     if args.sim:
         seed = args.seed if args.seed is not None else secrets.randbits(32)
         print(f"sim check: {args.sim} random tension pairs on fig2d_taper10, seed {seed}")
