@@ -25,6 +25,7 @@ from typing import Any, Protocol
 import can
 
 from spirob_fleet.backends.dji_protocol import bus_conflicts, command_slot, encode_command
+from spirob_fleet.backends.realtime import request_realtime
 from spirob_fleet.errors import ConfigError
 
 
@@ -68,6 +69,8 @@ class CanBusOwner:
         self.loop_overruns = 0
         """Ticks that came more than half the shortest silence timeout late (this host stalled)."""
         self.frames_sent = 0
+        self.realtime_refused: str | None = None
+        """Why the loop's thread runs without real-time priority (None: it has SCHED_FIFO)."""
         self.on_empty: Callable[[CanBusOwner], None] | None = None
 
     # --- members ------------------------------------------------------------------------------
@@ -144,6 +147,7 @@ class CanBusOwner:
     # --- the thread ---------------------------------------------------------------------------
     def _run(self) -> None:
         """Once per period: hand out every frame that came, gather every slot, send merged frames."""
+        self.realtime_refused = request_realtime()
         period = 1.0 / self.loop_hz
         next_tick = self.clock() + period
         last_tick = self.clock()

@@ -31,6 +31,7 @@ from spirob_fleet.backends.dji_protocol import (
     raw_to_current,
     spec_of,
 )
+from spirob_fleet.backends.realtime import request_realtime
 from spirob_fleet.drivetrain import Transmission
 from spirob_fleet.motors import ENCODER_TICKS
 
@@ -238,6 +239,7 @@ class MotorEmulator:
         return encode_feedback(s.key[0], fb)
 
     def _run(self) -> None:
+        request_realtime()  # it plays the motors' firmware, which no other work on the host delays
         next_s = time.monotonic()
         while not self._stop.is_set():
             if self._frozen.is_set():

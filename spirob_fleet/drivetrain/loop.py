@@ -25,6 +25,10 @@ from spirob_fleet.drivetrain.transmission import Transmission
 
 _RELAXED, _FORCE, _POSITION = CableMode.RELAXED, CableMode.FORCE, CableMode.POSITION  # fast to compare
 _isfinite = math.isfinite
+MAX_BANDWIDTH_DT = 1.0
+"""The most a tick may move the speed loop: bandwidth x tick ≤ 1 (deadbeat). A discrete P loop on an
+inertia oscillates past 1 and diverges past 2, so a tick that comes late (a host that stalls: 10 ms at
+300 rad/s is 3) gets gains scaled down to this bound for that tick instead of a kick that rings."""
 
 
 class LoopGains(BaseModel):
@@ -94,10 +98,14 @@ class CableLoop:
             else:
                 speed_ref = setpoint
             error = speed_m_s - speed_ref  # paying out faster than asked → pull harder
-            integral = self._integral_n + self._ki_n_m * error * dt_s
+            kp, ki = self._kp_n_s_m, self._ki_n_m
+            if self.gains.speed_bandwidth_rad_s * dt_s > MAX_BANDWIDTH_DT:  # a late tick
+                scale = MAX_BANDWIDTH_DT / (self.gains.speed_bandwidth_rad_s * dt_s)
+                kp, ki = kp * scale, ki * scale
+            integral = self._integral_n + ki * error * dt_s
             integral = hi if integral > hi else lo if integral < lo else integral
             self._integral_n = integral
-            force = self._kp_n_s_m * error + integral
+            force = kp * error + integral
         force = hi if force > hi else lo if force < lo else force
         self.last_force_n = force
         return force
