@@ -35,7 +35,7 @@ def test_the_calling_thread_gets_fifo_or_a_reason_and_only_that_thread() -> None
 
 
 def test_a_priority_outside_fifos_range_is_refused() -> None:
-    with pytest.raises(ValueError, match="outside 1..99"):
+    with pytest.raises(ValueError, match=r"outside 1\.\.99"):
         request_realtime(0)
 
 
