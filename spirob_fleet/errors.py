@@ -83,12 +83,42 @@ class NotSupported(CommandError):
     code = "not_supported"
 
 
+class BadRequest(CommandError):
+    """A command is malformed: not a bounded JSON object, an unknown op, a field of the wrong type,
+    a number out of bounds or not finite, a string over its size cap.
+
+    Example: `{"op": "cables", "commands": [{"cable": true, "mode": "speed"}]}`."""
+
+    code = "bad_request"
+
+
+class LeaseHeld(CommandError):
+    """Another client drives the device (it holds its lease); `holder` names it.
+
+    Example: a second operator sends `cables` while a mission holds the arm's lease."""
+
+    code = "leased"
+
+    def __init__(self, message: str, *, device: str | None = None, hint: str | None = None,
+                 holder: str | None = None) -> None:
+        self.holder = holder
+        super().__init__(message, device=device, hint=hint)
+
+
+class AgentFailure(CommandError):
+    """The agent failed while serving a valid-looking command (a bug or a backend failure); the
+    reply says so instead of leaving the client to time out."""
+
+    code = "agent_failure"
+
+
 class DeviceTimeout(SpirobError, TimeoutError):
     """A device, agent or link did not answer in time."""
 
 
 COMMAND_ERRORS: dict[str, type[CommandError]] = {
     cls.code: cls for cls in (CommandError, UnknownDevice, SetpointOutOfRange, LifecycleError,
-                              ReadOnlyDevice, DeviceFault, NotSupported)
+                              ReadOnlyDevice, DeviceFault, NotSupported, BadRequest, LeaseHeld,
+                              AgentFailure)
 }
 """Command error classes by their `code`, so an error can cross Zenoh and be raised again."""

@@ -29,7 +29,7 @@ from spirob_fleet.backends.mount_path import MountPath
 from spirob_fleet.cable import CableGroupBase, CableMode, CableReading
 from spirob_fleet.design import preset
 from spirob_fleet.device_config import DeviceConfig
-from spirob_fleet.errors import CommandError, ConfigError, DeviceFault, SetpointOutOfRange
+from spirob_fleet.errors import CommandError, ConfigError, SetpointOutOfRange
 from spirob_fleet.motors import MOTORS
 from spirob_fleet.sim import scenes
 from spirob_fleet.sim.drive import CableDrive
@@ -160,18 +160,38 @@ class SimCableGroup(CableGroupBase):
         self.lag_s = max(0.0, now_s - self._epoch_s - self.world.time_s)
         unstable = self.world.instability()
         if unstable is not None and self._fault is None:
+            self._rest_motors()  # their state may be NaN too: telemetry must go on reporting the fault
             self._fail(unstable)
 
     def _check_fault_cleared(self) -> None:
-        unstable = self.world.instability()
-        if unstable is not None:
-            raise DeviceFault(f"{self.info.device}: {unstable}", device=self.info.device,
-                              hint="acknowledge it with clear_instability() (MuJoCo has reset the state); "
-                                   "if it recurs, raise the sim option 'substeps'")
+        """A reset after a physics blow-up restarts the physics from the model's start pose (MuJoCo
+        has already thrown the state away) with the motors relaxed; the clock runs on."""
+        if self.world.instability() is not None:
+            self.clear_instability()
 
     def clear_instability(self) -> None:
-        """Acknowledge a physics blow-up (MuJoCo reset the state), so that the fault can be reset."""
-        self.world.clear_instability()
+        """Acknowledge a physics blow-up: physics back to the start pose, motors relaxed and at rest,
+        the mount's path forgotten (its next pose places it again)."""
+        world = self.world
+        now = world.data.time
+        mujoco.mj_resetData(world.model, world.data)
+        world.data.time = now
+        self._rest_motors()
+        if self._mount_path is not None:
+            world.drives.remove(self._mount_path)
+            self._mount_path = None
+        mujoco.mj_forward(world.model, world.data)
+        world.clear_instability()
+
+    def _rest_motors(self) -> None:
+        """Every motor relaxed and at rest (after a blow-up, its state may hold NaN)."""
+        bank = self.bank
+        if bank is None:
+            return
+        for i in range(bank.n):
+            bank.set_command(i, MODE_RELAXED, 0.0)
+            bank.angle[i] = bank.speed[i] = bank.current[i] = bank.integral[i] = 0.0
+            self._modes[i], self._setpoints[i] = CableMode.RELAXED, 0.0
 
     def _stamp_s(self) -> float:
         return (self._epoch_s or 0.0) + self.world.time_s

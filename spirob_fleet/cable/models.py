@@ -9,8 +9,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, StrictInt, StrictStr, model_validator
 
 
 class CableMode(StrEnum):
@@ -89,12 +90,21 @@ class GroupInfo(_Frozen):
         raise KeyError(f"{self.device} has no cable {name_or_index!r} (its cables: {names})")
 
 
-class CableCommand(_Frozen):
-    """Set one cable's mode and setpoint (m, m/s or N by mode; ignored when relaxed)."""
+CableRef = (
+    Annotated[StrictStr, Field(min_length=1, max_length=64)] | Annotated[StrictInt, Field(ge=0, le=255)]
+)
+"""A cable by name or by index (strict: a boolean is neither)."""
 
-    cable: str | int
+
+class CableCommand(_Frozen):
+    """Set one cable's mode and setpoint (m, m/s or N by mode; ignored when relaxed).
+
+    Types are strict where a lax conversion would drive the wrong thing: `True` is not cable 1 and
+    not a setpoint of 1.0; a cable is named (at most 64 characters) or indexed (0–255)."""
+
+    cable: CableRef
     mode: CableMode
-    setpoint: float = 0.0
+    setpoint: Annotated[float, Strict()] = 0.0
 
     @model_validator(mode="after")
     def _finite(self) -> CableCommand:

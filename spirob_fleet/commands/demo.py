@@ -157,6 +157,8 @@ def run(args: argparse.Namespace) -> int:
                 str(args.devices),
                 "--listen",
                 endpoint,
+                "--runs-dir",
+                str(args.runs_dir),
                 *(["--skip", *sorted(slow)] if slow else []),
             ],
             stdout=log,

@@ -100,7 +100,13 @@ def _cmd_agent(args: argparse.Namespace) -> int:
 
     # every agent can record a run into rerun when a mission asks it to ("record" op)
     run_agent(
-        config, network, stop, telemetry_hz=args.telemetry_hz, on_ready=ready, recorder_factory=agent_recorder
+        config,
+        network,
+        stop,
+        telemetry_hz=args.telemetry_hz,
+        on_ready=ready,
+        recorder_factory=agent_recorder,
+        runs_dir=args.runs_dir,
     )
     print(f"agent {config.name} stopped", flush=True)
     return 0
@@ -178,6 +184,7 @@ def _processes_for(path: Path, config: Any, args: argparse.Namespace, endpoints:
         out.append((f"{config.name} (bridge)", [*cli, "drone", "bridge", "--device", str(path), *zenoh_args]))
         return out
     cmd = [*cli, "agent", str(path), "--fleet", args.fleet, *(x for e in endpoints for x in ("--connect", e))]
+    cmd += ["--runs-dir", str(args.runs_dir)]
     if args.backend and config.kind is DeviceKind.CABLE_GROUP:
         cmd += ["--backend", args.backend]
     return [(config.name, cmd)]
@@ -309,6 +316,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("device_file", help="devices/<name>.yaml")
     p.add_argument("--backend", help="override the file's backend (e.g. ideal, sim, dji_can)")
     p.add_argument("--telemetry-hz", type=float, default=None, help="override the file's telemetry rate")
+    p.add_argument("--runs-dir", default="runs", help="the one folder the `record` op may write runs under")
     _add_network(p)
     p.set_defaults(func=_cmd_agent)
 
@@ -318,6 +326,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--skip", nargs="+", metavar="DEVICE", help="device names to leave out")
     p.add_argument("--backend", help="backend for every cable group (pose mounts keep theirs)")
     p.add_argument("--fleet", default="default")
+    p.add_argument("--runs-dir", default="runs", help="the folder the agents may record runs under")
     p.add_argument(
         "--listen",
         action="append",

@@ -27,6 +27,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from spirob_fleet.cable.models import GroupState, Lifecycle
@@ -36,6 +37,7 @@ from spirob_fleet.fleet import codec
 from spirob_fleet.fleet.events import Event, EventDetector
 from spirob_fleet.fleet.keys import FleetKeys
 from spirob_fleet.fleet.ops import OpHandler
+from spirob_fleet.fleet.requests import MAX_TEXT_BYTES, MountPose, cap_text
 from spirob_fleet.fleet.stamp_map import StampMap
 from spirob_fleet.fleet.watchdog import Watchdog
 
@@ -62,6 +64,9 @@ LAG_CLEARED_S = 0.05
 """… and `sim_caught_up` once it is back within this."""
 LATE_WAKE_S = 0.02
 """The loop waking this much later than it asked for counts as the agent not being scheduled."""
+ESTOP_PARSE_BYTES = 4 * 1024 * 1024
+"""An e-stop payload up to this size is parsed for its reason; a larger one stops as well, its reason
+taken from its first bytes."""
 
 
 class DeviceAgent:
@@ -81,6 +86,7 @@ class DeviceAgent:
         wall_clock: Callable[[], float] = time.time,
         recorder_factory: RecorderFactory | None = None,
         telemetry_hz: float | None = None,
+        runs_dir: str | Path | None = None,
     ) -> None:
         self.config = config
         self.backend = backend
@@ -106,6 +112,8 @@ class DeviceAgent:
         self.estop_reason: str | None = None
         self.recorder: Any = None
         self.recorder_factory = recorder_factory
+        self.runs_dir = None if runs_dir is None else Path(runs_dir)
+        """The one folder `record` may write under (None: no recording)."""
         self.latest: Any = None
         self.seq = 0
         self.overruns = 0
@@ -132,17 +140,22 @@ class DeviceAgent:
 
         s, k = self._session, self.keys
         self._state_pub = s.declare_publisher(
-            k.state(self.name), congestion_control=zenoh.CongestionControl.DROP
+            k.state(self.name),
+            encoding=codec.STATE_ENCODING if self.is_group else codec.JSON_ENCODING,
+            congestion_control=zenoh.CongestionControl.DROP,
         )
         self._event_pub = s.declare_publisher(
             k.event(self.name),
+            encoding=codec.JSON_ENCODING,
             congestion_control=zenoh.CongestionControl.BLOCK,
             reliability=zenoh.Reliability.RELIABLE,
         )
         self._pose_pub = None
         if not self.is_group:
             self._pose_pub = s.declare_publisher(
-                k.pose(self.name), congestion_control=zenoh.CongestionControl.DROP
+                k.pose(self.name),
+                encoding=codec.JSON_ENCODING,
+                congestion_control=zenoh.CongestionControl.DROP,
             )
         self._declared = [self._state_pub, self._event_pub]
         if self._pose_pub is not None:
@@ -396,17 +409,23 @@ class DeviceAgent:
         finally:
             self._waiting -= 1
         if ok:
-            query.reply(query.key_expr, payload)
+            query.reply(query.key_expr, payload, encoding=codec.JSON_ENCODING)
         else:
-            query.reply_err(payload)
+            query.reply_err(payload, encoding=codec.JSON_ENCODING)
         for event in events:
             self.publish_event(event)
 
     def _on_estop(self, sample: Any) -> None:
+        # any put stops the device, whatever its payload; only the reason's text is taken from it,
+        # capped (it is copied into every telemetry sample until the reset)
+        raw = sample.payload.to_bytes()
         try:
-            reason = str(codec.decode_json(sample.payload.to_bytes()).get("reason") or "no reason given")
-        except ValueError:
-            reason = sample.payload.to_bytes().decode(errors="replace") or "no reason given"
+            if len(raw) > ESTOP_PARSE_BYTES:
+                raise ValueError("too long to parse")
+            reason: Any = codec.decode_json(raw).get("reason")
+        except (ValueError, RecursionError):
+            reason = raw[: 4 * MAX_TEXT_BYTES].decode(errors="replace")
+        reason = cap_text(reason if isinstance(reason, str) and reason else "no reason given")
         with self._lock:
             self.estop_reason = reason
             self.watchdog.disarm()
@@ -416,17 +435,11 @@ class DeviceAgent:
         self.publish_event(Event("estop", f"emergency stop: {reason}", {"reason": reason}))
 
     def _on_mount_pose(self, sample: Any) -> None:
-        try:
-            pose = codec.decode_json(sample.payload.to_bytes())
-            position, quat = tuple(pose["position_m"]), tuple(pose["quat_wxyz"])
-            velocity = pose.get("velocity_m_s")
-            velocity = tuple(float(v) for v in velocity) if velocity is not None else None
-            stamp = pose.get("stamp_s")
-            stamp = float(stamp) if isinstance(stamp, int | float) else None
-            if len(position) != 3 or len(quat) != 4 or (velocity is not None and len(velocity) != 3):
-                raise ValueError(f"position {position}, quat {quat}, velocity {velocity}")
-        except (ValueError, KeyError, TypeError) as exc:
-            log.warning("agent %s: bad pose from %s: %r", self.name, self.config.mount, exc)
+        try:  # refused here, before the simulation: a NaN pose would send MuJoCo unstable
+            pose = MountPose.from_payload(sample.payload.to_bytes())
+        except ValueError as exc:
+            log.warning("agent %s: bad pose from %s: %s", self.name, self.config.mount, cap_text(str(exc)))
             return
+        position, quat, velocity, stamp = pose.position_m, pose.quat_wxyz, pose.velocity_m_s, pose.stamp_s
         # no lock here: a slow tick must not hold up Zenoh's delivery of commands behind this sample
         self._mount_poses.append((position, quat, velocity, self._mount_stamps.local_s(stamp, self.now_s())))

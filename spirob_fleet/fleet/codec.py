@@ -11,6 +11,11 @@ hot path (`benchmarks/fleet_latency.py` measures it against JSON):
 
 Lifecycle and mode indices follow the order of `LIFECYCLES` and `MODES` below. Everything else
 (commands, acks, errors, events, mount state and pose) is JSON: low rate, easy to read.
+
+Every sample declares its Zenoh encoding: `STATE_ENCODING` (application/octet-stream with schema
+`spirob.state.v1`) for the binary state above, `JSON_ENCODING` (application/json) for the rest; an
+outside program picks its decoder from `sample.encoding` (deploy/telemetry.md has the layout as a
+table and a decoder that needs only the standard library).
 """
 
 from __future__ import annotations
@@ -32,6 +37,11 @@ _HEADER = struct.Struct("<cBBBIdd")
 _MAGIC = b"S"
 _VERSION = 1
 _BODY: dict[int, struct.Struct] = {}
+
+STATE_ENCODING = "application/octet-stream;spirob.state.v1"
+"""Zenoh encoding of a cable group's binary state sample (the version follows `_VERSION`)."""
+JSON_ENCODING = "application/json"
+"""Zenoh encoding of every JSON payload (mount state, pose, events, acks, errors)."""
 
 
 FLEET_ERRORS: dict[str, type[CommandError]] = COMMAND_ERRORS

@@ -1,24 +1,32 @@
 """The command operations an agent serves on `…/cmd`, each answered with an ack or a typed error.
 
-Request: a JSON object `{"op": NAME, …arguments, "id": optional, echoed}`. Ack: `{"ok": true,
-"device", "op", "id", "lifecycle", "result": {…}}`. Error (sent with `reply_err`): `{"ok": false,
-"code", "message", "hint", "device", "op"}`, `code` being a key of `codec.FLEET_ERRORS`.
+Request: a JSON object `{"op": NAME, …arguments, "id": optional, echoed}`, validated as that op's
+model in `fleet/requests.py` before anything runs. Ack: `{"ok": true, "device", "op", "id",
+"lifecycle", "result": {…}}`. Error (sent with `reply_err`): `{"ok": false, "code", "message",
+"hint", "device", "op"}`, `code` being a key of `codec.FLEET_ERRORS`. Every request gets one of the
+two: an exception the handler did not foresee becomes an `agent_failure` reply (and a log line),
+never silence.
 """
 
 from __future__ import annotations
 
+import logging
 import math
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pydantic import ValidationError
 
-from spirob_fleet.cable.models import CableCommand, GroupInfo, SafeAction
-from spirob_fleet.errors import CommandError, DeviceFault, SpirobError
+from spirob_fleet.cable.models import GroupInfo
+from spirob_fleet.errors import AgentFailure, BadRequest, CommandError, DeviceFault, SpirobError
 from spirob_fleet.fleet import codec
+from spirob_fleet.fleet import requests as rq
 from spirob_fleet.fleet.events import Event
 
 if TYPE_CHECKING:
     from spirob_fleet.fleet.agent import DeviceAgent
+
+log = logging.getLogger(__name__)
 
 SCENE_OPS: dict[str, str] = {
     "add_object": "add_object",
@@ -39,6 +47,8 @@ ALLOWED_IN_ESTOP = {
     "record_stop",
     "safe",
     "deactivate",
+    "drive",
+    "release",
     *SCENE_OPS,
 }
 
@@ -74,33 +84,30 @@ class OpHandler:
             "move": self._move,
             "record": self._record,
             "record_stop": self._record_stop,
+            "add_object": self._add_object,
+            "remove_object": self._remove_object,
+            "contact_force": self._contact_force,
+            "object_poses": self._scene_value,
+            "body_points": self._scene_value,
+            "catch_up": self._catch_up,
         }
 
     @property
     def ops(self) -> list[str]:
         """Every op name this handler knows."""
-        return sorted([*self._table, *SCENE_OPS])
+        return sorted(self._table)
 
     def handle(self, raw: bytes) -> tuple[bool, bytes, list[Event]]:
-        """(ok, reply payload, events to publish) for one raw request."""
+        """(ok, reply payload, events to publish) for one raw request; never raises."""
         agent = self.agent
-        op = None
+        op: str | None = None
         events: list[Event] = []
         try:
-            try:
-                request = codec.decode_json(raw)
-            except ValueError as exc:
-                raise CommandError(
-                    f"{agent.name}: a command is a JSON object, got {raw[:60]!r} ({exc})",
-                    device=agent.name,
-                    hint='send {"op": "info"} to see the ops',
-                ) from None
-            op = request.get("op")
-            fn = self._table.get(op) if isinstance(op, str) else None
-            if fn is None and op not in SCENE_OPS:
-                raise CommandError(
-                    f"{agent.name}: unknown op {op!r}", device=agent.name, hint="ops: " + ", ".join(self.ops)
-                )
+            data = rq.decode_request(raw)
+            op = rq.request_op(data)
+            if op not in self._table:
+                raise BadRequest(f"unknown op {op!r}", hint="ops: " + ", ".join(self.ops))
+            req = rq.validate_request(op, data)
             with agent._lock:
                 if agent.estop_reason is not None and op not in ALLOWED_IN_ESTOP:
                     raise DeviceFault(
@@ -108,43 +115,50 @@ class OpHandler:
                         device=agent.name,
                         hint='send {"op": "reset"} once it is safe',
                     )
-                result = fn(request, events) if fn is not None else self._scene(op, request)
+                result = self._table[op](req, events)
                 lifecycle = agent.backend.lifecycle.value
             ack = {
                 "ok": True,
                 "device": agent.name,
                 "op": op,
-                "id": request.get("id"),
+                "id": req.id,
                 "lifecycle": lifecycle,
                 "result": _jsonable(result or {}),
             }
             return True, codec.encode_json(ack), events
         except CommandError as exc:
+            if exc.device is None:  # raised before the device was known to it (request parsing)
+                exc = type(exc)(f"{agent.name}: {exc.message}", device=agent.name, hint=exc.hint)
             return False, codec.error_payload(exc, op), events
         except ValidationError as exc:
-            err = CommandError(
-                f"{agent.name}: bad {op} command: {exc.errors()[0]['msg']} "
-                f"at {'.'.join(map(str, exc.errors()[0]['loc']))}",
+            first = exc.errors()[0]
+            err = BadRequest(
+                f"{agent.name}: bad {op} command: {first['msg']} at {'.'.join(map(str, first['loc']))}",
                 device=agent.name,
             )
             return False, codec.error_payload(err, op), events
-        except (SpirobError, ValueError, TypeError, KeyError) as exc:
-            text = exc.message if isinstance(exc, SpirobError) else str(exc)
+        except (SpirobError, ValueError, TypeError, KeyError, OverflowError, OSError) as exc:
+            text = exc.message if isinstance(exc, SpirobError) else rq.cap_text(str(exc))
             hint = exc.hint if isinstance(exc, SpirobError) else None
             err = CommandError(f"{agent.name}: {op} refused: {text}", device=agent.name, hint=hint)
             return False, codec.error_payload(err, op), events
+        except Exception as exc:  # a bug must still answer: the client would report a silent device
+            log.exception("agent %s: %s failed", agent.name, op)
+            err = AgentFailure(f"{agent.name}: {op} failed inside the agent: {rq.cap_text(repr(exc))}",
+                               device=agent.name, hint="a bug: report it with the agent's log")
+            return False, codec.error_payload(err, op), events
 
     # --- lifecycle ---------------------------------------------------------------------------------
-    def _activate(self, req: dict, events: list[Event]) -> dict:
+    def _activate(self, req: rq.ActivateRequest, events: list[Event]) -> dict:
         self.agent.backend.activate()
         return {}
 
-    def _deactivate(self, req: dict, events: list[Event]) -> dict:
+    def _deactivate(self, req: rq.DeactivateRequest, events: list[Event]) -> dict:
         self.agent.watchdog.disarm()
         self.agent.backend.deactivate()
         return {}
 
-    def _reset(self, req: dict, events: list[Event]) -> dict:
+    def _reset(self, req: rq.ResetRequest, events: list[Event]) -> dict:
         agent = self.agent
         if agent.estop_reason is not None:
             events.append(
@@ -158,31 +172,20 @@ class OpHandler:
         agent.backend.reset_fault()
         return {}
 
-    def _safe(self, req: dict, events: list[Event]) -> dict:
-        action = req.get("action")
+    def _safe(self, req: rq.SafeRequest, events: list[Event]) -> dict:
         self.agent.watchdog.disarm()
-        self.agent.backend.make_safe(SafeAction(action) if action else None)
-        return {"action": action or self.agent.config.safe_action.value}
+        self.agent.backend.make_safe(req.action)
+        return {"action": (req.action or self.agent.config.safe_action).value}
 
     # --- driving -----------------------------------------------------------------------------------
-    def _cables(self, req: dict, events: list[Event]) -> dict:
+    def _cables(self, req: rq.CablesRequest, events: list[Event]) -> dict:
         agent = self.agent
         self._need_group("cables")
-        raw = req.get("commands")
-        if not isinstance(raw, list) or not raw:
-            raise CommandError(
-                f"{agent.name}: 'cables' needs a non-empty list under 'commands'",
-                device=agent.name,
-                hint='e.g. {"op": "cables", "commands": [{"cable": "left", "mode": "speed", '
-                '"setpoint": -0.01}]}',
-            )
-        commands = [CableCommand.model_validate(c) for c in raw]
-        agent.backend.command(commands)
-        now = agent.now_s()
-        agent.watchdog.arm(now)
+        agent.backend.command(req.commands)
+        agent.watchdog.arm(agent.now_s())
         return {"watchdog_s": agent.watchdog.timeout_s}
 
-    def _move(self, req: dict, events: list[Event]) -> dict:
+    def _move(self, req: rq.MoveRequest, events: list[Event]) -> dict:
         agent = self.agent
         if not hasattr(agent.backend, "move_to"):
             raise codec.NotSupported(
@@ -190,33 +193,27 @@ class OpHandler:
                 device=agent.name,
                 hint="send 'cables' commands to a cable group",
             )
-        if "position_m" not in req:
-            raise CommandError(f"{agent.name}: 'move' needs position_m [x, y, z]", device=agent.name)
-        duration = agent.backend.move_to(req["position_m"], req.get("quat_wxyz"), req.get("speed_m_s"))
+        quat = list(req.quat_wxyz) if req.quat_wxyz is not None else None
+        duration = agent.backend.move_to(list(req.position_m), quat, req.speed_m_s)
         agent.watchdog.arm(agent.now_s())
         return {"duration_s": duration}
 
-    def _keepalive(self, req: dict, events: list[Event]) -> dict:
+    def _keepalive(self, req: rq.KeepaliveRequest, events: list[Event]) -> dict:
         agent = self.agent
         agent.watchdog.feed(agent.now_s())
         return {"armed": agent.watchdog.armed, "sim_lag_s": agent.lag_s()}
 
-    def _contact_threshold(self, req: dict, events: list[Event]) -> dict:
+    def _contact_threshold(self, req: rq.ContactThresholdRequest, events: list[Event]) -> dict:
         agent = self.agent
         self._need_group("contact_threshold")
-        current = req.get("current_a")
-        if current is not None and not (isinstance(current, int | float) and current > 0):
-            raise CommandError(
-                f"{agent.name}: current_a must be > 0 A or null, got {current!r}", device=agent.name
-            )
         try:
-            agent.detector.set_contact_threshold(current, req.get("cable"))
+            agent.detector.set_contact_threshold(req.current_a, req.cable)
         except KeyError as exc:
             raise CommandError(str(exc.args[0]), device=agent.name) from None
         return {"contact_threshold_a": agent.detector.contact_threshold_a}
 
     # --- reading -----------------------------------------------------------------------------------
-    def _info(self, req: dict, events: list[Event]) -> dict:
+    def _info(self, req: rq.InfoRequest, events: list[Event]) -> dict:
         agent = self.agent
         cfg = agent.config
         info = agent.backend.info
@@ -242,7 +239,7 @@ class OpHandler:
             out["max_speed_m_s"] = info.max_speed_m_s
         return out
 
-    def _state(self, req: dict, events: list[Event]) -> dict:
+    def _state(self, req: rq.StateRequest, events: list[Event]) -> dict:
         state = self.agent.latest
         out = codec.state_to_dict(state) if self.agent.is_group else state.to_dict()
         lag = self.agent.lag_s()
@@ -251,33 +248,50 @@ class OpHandler:
             out["sim_skipped_s"] = float(getattr(self.agent.backend, "skipped_s", 0.0))
         return out
 
-    # --- recording and scene -----------------------------------------------------------------------
-    def _record(self, req: dict, events: list[Event]) -> dict:
+    # --- recording ---------------------------------------------------------------------------------
+    def _record(self, req: rq.RecordRequest, events: list[Event]) -> dict:
         agent = self.agent
-        if agent.recorder_factory is None:
+        if agent.recorder_factory is None or agent.runs_dir is None:
             raise codec.NotSupported(
-                f"{agent.name}: this agent was started without a recorder",
+                f"{agent.name}: this agent was started without a recorder and runs folder",
                 device=agent.name,
-                hint="start the agent with recording enabled",
+                hint="start the agent with recording enabled (spirob-fleet agent --runs-dir DIR)",
             )
-        run_dir, recording_id = req.get("run_dir"), req.get("recording_id")
-        if not isinstance(run_dir, str) or not isinstance(recording_id, str):
-            raise CommandError(
-                f"{agent.name}: 'record' needs run_dir and recording_id strings", device=agent.name
-            )
+        run_dir = self._run_dir(req.run_dir)
         if agent.recorder is not None:
             agent.recorder.close()
-        agent.recorder = agent.recorder_factory(run_dir, recording_id, agent.backend.info)
-        return {"run_dir": run_dir, "recording_id": recording_id}
+            agent.recorder = None
+        agent.recorder = agent.recorder_factory(str(run_dir), req.recording_id, agent.backend.info)
+        return {"run_dir": str(run_dir), "recording_id": req.recording_id}
 
-    def _record_stop(self, req: dict, events: list[Event]) -> dict:
+    def _run_dir(self, requested: str) -> Path:
+        """The run folder a `record` names, refused unless it lies under the agent's runs folder and
+        is (or can become) a folder."""
+        agent = self.agent
+        root = Path(agent.runs_dir).resolve()
+        target = Path(requested)
+        target = (target if target.is_absolute() else root / target).resolve()
+        if target != root and root not in target.parents:
+            raise CommandError(
+                f"{agent.name}: run_dir {rq.cap_text(requested, 120)!r} is outside the agent's runs "
+                f"folder {str(root)!r}",
+                device=agent.name,
+                hint="name a run folder under the runs folder the agent was started with (--runs-dir)",
+            )
+        if target.exists() and not target.is_dir():
+            raise CommandError(f"{agent.name}: run_dir {str(target)!r} exists and is not a folder",
+                               device=agent.name, hint="name a new run folder")
+        return target
+
+    def _record_stop(self, req: rq.RecordStopRequest, events: list[Event]) -> dict:
         agent = self.agent
         recorder, agent.recorder = agent.recorder, None
         if recorder is not None:
             recorder.close()
         return {"was_recording": recorder is not None}
 
-    def _scene(self, op: str, req: dict) -> Any:
+    # --- scene (simulated backends) ----------------------------------------------------------------
+    def _scene_method(self, op: str) -> Any:
         agent = self.agent
         method = getattr(agent.backend, SCENE_OPS[op], None)
         if method is None:
@@ -286,20 +300,27 @@ class OpHandler:
                 device=agent.name,
                 hint="scene operations need the simulated backend (sim)",
             )
-        if op == "add_object":
-            spec = req.get("spec")
-            if not isinstance(spec, dict):
-                raise CommandError(f"{agent.name}: 'add_object' needs a 'spec' object", device=agent.name)
-            return {"name": method(spec)}
-        if op in ("remove_object", "contact_force"):
-            name = req.get("name")
-            if not isinstance(name, str):
-                raise CommandError(f"{agent.name}: {op!r} needs an object 'name'", device=agent.name)
-            out = method(name)
-            return {"name": name} if op == "remove_object" else {"name": name, "force_n": out}
-        if op == "catch_up":
-            return {"dropped_lag_s": method()}
-        return {"value": method()}
+        return method
+
+    def _add_object(self, req: rq.AddObjectRequest, events: list[Event]) -> dict:
+        from spirob_fleet.sim.objects import parse_object
+
+        method = self._scene_method("add_object")
+        parse_object(req.spec)  # refused here (finite, bounded) before MuJoCo sees it
+        return {"name": method(req.spec)}
+
+    def _remove_object(self, req: rq.RemoveObjectRequest, events: list[Event]) -> dict:
+        self._scene_method("remove_object")(req.name)
+        return {"name": req.name}
+
+    def _contact_force(self, req: rq.ContactForceRequest, events: list[Event]) -> dict:
+        return {"name": req.name, "force_n": self._scene_method("contact_force")(req.name)}
+
+    def _scene_value(self, req: rq.ObjectPosesRequest | rq.BodyPointsRequest, events: list[Event]) -> dict:
+        return {"value": self._scene_method(req.op)()}
+
+    def _catch_up(self, req: rq.CatchUpRequest, events: list[Event]) -> dict:
+        return {"dropped_lag_s": self._scene_method("catch_up")()}
 
     def _need_group(self, op: str) -> None:
         agent = self.agent

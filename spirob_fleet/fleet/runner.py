@@ -24,6 +24,7 @@ def run_agent(
     recorder_factory: RecorderFactory | None = None,
     telemetry_hz: float | None = None,
     on_ready: Callable[[DeviceAgent], None] | None = None,
+    runs_dir: str | None = None,
 ) -> None:
     """Build the backend, open a session, serve the device until `stop` is set; always cleans up."""
     backend = create_backend(config)
@@ -40,6 +41,7 @@ def run_agent(
             keys=FleetKeys(network.fleet),
             recorder_factory=recorder_factory,
             telemetry_hz=telemetry_hz,
+            runs_dir=runs_dir,
         )
         with agent:
             if on_ready is not None:

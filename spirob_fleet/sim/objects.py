@@ -14,11 +14,16 @@ from typing import Annotated, Any, Literal
 
 import mujoco
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
 from spirob_fleet.errors import SceneError
 
-Vec3 = tuple[float, float, float]
+MAX_SCENE_M = 100.0
+"""Largest object coordinate (m): a scene is a bench or a yard, and MuJoCo stays well conditioned."""
+MAX_OBJECT_MASS_KG = 1000.0
+"""Heaviest object (kg): far beyond any load of these arms, yet a finite, solvable contact."""
+Coord = Annotated[float, Field(ge=-MAX_SCENE_M, le=MAX_SCENE_M)]
+Vec3 = tuple[Coord, Coord, Coord]
 Quat = tuple[float, float, float, float]
 PositiveLength = Annotated[float, Field(gt=0, le=10.0)]
 
@@ -26,15 +31,23 @@ OBJECT_KINDS = ("cylinder", "sphere", "box", "egg", "tree", "pot", "barrel")
 
 
 class _Object(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    # finite numbers only: a NaN or infinite position or mass sends MuJoCo unstable
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
-    name: str | None = Field(None, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")
+    name: str | None = Field(None, pattern=r"^[A-Za-z][A-Za-z0-9_]*$", max_length=64)
     position_m: Vec3 = (0.0, 0.0, 0.0)
     quat_wxyz: Quat = (1.0, 0.0, 0.0, 0.0)
     fixed: bool = Field(False, description="welded to the world instead of free")
-    mass_kg: float | None = Field(None, gt=0, description="default: from the volume at 500 kg/m³")
+    mass_kg: float | None = Field(None, gt=0, le=MAX_OBJECT_MASS_KG,
+                                  description="default: from the volume at 500 kg/m³")
     friction: float = Field(0.8, ge=0, le=5)
     rgba: tuple[float, float, float, float] = (0.85, 0.55, 0.2, 1.0)
+
+    @model_validator(mode="after")
+    def _unit_quat(self) -> _Object:
+        if not 1e-6 < sum(q * q for q in self.quat_wxyz) < 1e6:
+            raise ValueError(f"quat_wxyz {self.quat_wxyz} is not a usable rotation (give w, x, y, z)")
+        return self
 
 
 class CylinderSpec(_Object):

@@ -14,7 +14,7 @@ from fleetproc import DEVICES
 from spirob_fleet.backends import create_backend
 from spirob_fleet.cable.models import Lifecycle
 from spirob_fleet.device_config import load_device_file
-from spirob_fleet.errors import CommandError
+from spirob_fleet.errors import BadRequest, CommandError
 from spirob_fleet.fleet.agent import DeviceAgent
 from spirob_fleet.fleet.client import FleetClient
 from spirob_fleet.fleet.codec import NotSupported, state_to_dict
@@ -40,7 +40,7 @@ class JsonlRecorder:
 
 
 @pytest.fixture
-def agent_and_client(router_endpoint: str, request) -> Iterator[tuple[DeviceAgent, FleetClient]]:
+def agent_and_client(router_endpoint: str, request, tmp_path) -> Iterator[tuple[DeviceAgent, FleetClient]]:
     """One in-process agent (device file and backend options from the test's marker) and a client."""
     name, backend, options = request.param
     config = load_device_file(DEVICES / f"{name}.yaml")
@@ -50,7 +50,8 @@ def agent_and_client(router_endpoint: str, request) -> Iterator[tuple[DeviceAgen
     net = FleetNetwork(connect=(router_endpoint,))
     session = open_session(net)
     try:
-        agent = DeviceAgent(config, create_backend(config), session, recorder_factory=JsonlRecorder)
+        agent = DeviceAgent(config, create_backend(config), session, recorder_factory=JsonlRecorder,
+                            runs_dir=tmp_path)
         with agent, FleetClient.connect(net) as client:
             client.wait_for_devices([name], timeout_s=10)
             yield agent, client
@@ -93,15 +94,15 @@ def test_contact_limit_and_mode_events_and_recording(agent_and_client, tmp_path)
 @pytest.mark.parametrize("agent_and_client", [("planar_arm", "ideal", {})], indirect=True)
 def test_bad_requests_are_typed_errors(agent_and_client):
     agent, client = agent_and_client
-    with pytest.raises(CommandError, match="unknown op 'fly'"):
+    with pytest.raises(BadRequest, match="unknown op 'fly'"):
         client.command(agent.name, "fly")
-    with pytest.raises(CommandError, match="non-empty list"):
+    with pytest.raises(BadRequest, match="commands: List should have at least 1 item"):
         client.command(agent.name, "cables", commands=[])
-    with pytest.raises(CommandError, match="bad cables command"):
+    with pytest.raises(BadRequest, match=r"bad 'cables' request: commands\.0\.mode"):
         client.command(agent.name, "cables", commands=[{"cable": "left", "mode": "warp"}])
     with pytest.raises(NotSupported, match="pose mount"):
         client.move(agent.name, [0.0, 0.0, 0.0])
-    with pytest.raises(CommandError, match="current_a"):
+    with pytest.raises(BadRequest, match="current_a"):
         client.set_contact_threshold(agent.name, -1.0)
 
 

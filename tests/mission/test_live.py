@@ -21,14 +21,16 @@ from tests.mission.conftest import DEVICES, mission
 
 
 @pytest.fixture
-def live_fleet() -> Iterator[tuple[str, FleetClient, dict[str, subprocess.Popen]]]:
+def live_fleet(tmp_path: Path) -> Iterator[tuple[str, FleetClient, dict[str, subprocess.Popen]]]:
     endpoint = f"tcp/127.0.0.1:{free_tcp_port()}"
     router = open_session(FleetNetwork(mode=ZenohMode.ROUTER, listen=(endpoint,), connect=()))
     procs: dict[str, subprocess.Popen] = {}
     client = None
     try:
-        procs["planar_arm"] = start_agent(endpoint, DEVICES / "planar_arm.yaml", "--backend", "ideal")
-        procs["rigid_arm"] = start_agent(endpoint, DEVICES / "rigid_arm.yaml", "--backend", "mount_sim")
+        runs = ("--runs-dir", str(tmp_path))  # the agents record only under the mission's runs folder
+        procs["planar_arm"] = start_agent(endpoint, DEVICES / "planar_arm.yaml", "--backend", "ideal", *runs)
+        procs["rigid_arm"] = start_agent(endpoint, DEVICES / "rigid_arm.yaml", "--backend", "mount_sim",
+                                         *runs)
         client = FleetClient.connect(FleetNetwork(connect=(endpoint,)))
         client.wait_for_devices(["planar_arm", "rigid_arm"], timeout_s=60)
         yield endpoint, client, procs

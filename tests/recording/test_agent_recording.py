@@ -35,7 +35,7 @@ def test_agent_records_through_its_record_op(tmp_path):
     run = Run.create(tmp_path, wall_s=time.time(), mission="record_op", devices=())
     try:
         agent = DeviceAgent(config, create_backend(config), session, recorder_factory=agent_recorder,
-                            telemetry_hz=500)
+                            telemetry_hz=500, runs_dir=tmp_path)
         with agent, FleetClient.connect(FleetNetwork(mode=ZenohMode.PEER, connect=(endpoint,))) as client:
             client.wait_for_devices([config.name], timeout_s=10)
             rid = run.manifest.recording_id

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from spirob_fleet.backends.sim import create
 from spirob_fleet.cable import Lifecycle
 from spirob_fleet.design import preset
-from spirob_fleet.errors import DeviceFault
 from spirob_fleet.sim import SimOptions, World, scenes
 
 from .conftest import gripper_config
@@ -71,10 +72,10 @@ def test_instability_puts_the_device_in_fault():
         group.world.data.qvel[:] = 1e12  # a blow-up MuJoCo catches and resets
         group.poll(0.06)
         assert group.lifecycle is Lifecycle.FAULT and "unstable" in group.fault
-        with pytest.raises(DeviceFault, match="clear_instability"):
-            group.reset_fault()
-        group.clear_instability()
+        # the reset is the acknowledgement: physics back at the start pose, motors relaxed
         group.reset_fault()
-        assert group.lifecycle is Lifecycle.INACTIVE
+        assert group.lifecycle is Lifecycle.INACTIVE and group.fault is None
+        state = group.poll(0.1)
+        assert state.fault is None and all(math.isfinite(c.length_m) for c in state.cables)
     finally:
         group.close()
