@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from spirob_fleet.errors import ConfigError
+from spirob_fleet.errors import ConfigError, SpirobError
 
 DEFAULT_DEVICES_DIR = "devices"
 
@@ -218,6 +218,10 @@ def status_rows(client: Any, since: dict[str, tuple[int, float]] | None = None) 
         sample = client.latest.get(name)
         stats = client.stats.get(name)
         row: dict[str, Any] = {"device": name, "lifecycle": "?", "modes": "", "tensions_n": "", "fault": ""}
+        try:  # who drives it (its lease, fleet/lease.py); a silent device shows "?"
+            row["holder"] = client.holder_of(name, timeout_s=0.5) or ""
+        except SpirobError:
+            row["holder"] = "?"
         if sample is not None:
             st = sample.state
             row["lifecycle"] = st.lifecycle.value
@@ -242,7 +246,7 @@ def status_rows(client: Any, since: dict[str, tuple[int, float]] | None = None) 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
     """A plain text table of status rows."""
-    cols = ["device", "lifecycle", "modes", "tensions_n", "lengths_m", "rate_hz", "age_ms", "fault"]
+    cols = ["device", "lifecycle", "holder", "modes", "tensions_n", "lengths_m", "rate_hz", "age_ms", "fault"]
     if not rows:
         return "no devices alive"
     text = [[str(r.get(c, "") if r.get(c) is not None else "") for c in cols] for r in rows]

@@ -36,6 +36,7 @@ from spirob_fleet.errors import ConfigError
 from spirob_fleet.fleet import codec
 from spirob_fleet.fleet.events import Event, EventDetector
 from spirob_fleet.fleet.keys import FleetKeys
+from spirob_fleet.fleet.lease import Lease
 from spirob_fleet.fleet.ops import OpHandler
 from spirob_fleet.fleet.requests import MAX_TEXT_BYTES, MountPose, cap_text
 from spirob_fleet.fleet.stamp_map import StampMap
@@ -118,6 +119,8 @@ class DeviceAgent:
         self.seq = 0
         self.overruns = 0
         self._ops = OpHandler(self)
+        self.lease = Lease(config.name)
+        """Who drives the device (fleet/lease.py); touched under the lock, by the command callbacks."""
         self._event_pub: Any = None
         self._waiting = 0
         self._mount_stamps = StampMap()

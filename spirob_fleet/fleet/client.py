@@ -4,13 +4,21 @@ It discovers devices by their liveliness tokens, keeps the latest state of each 
 samples from their sequence numbers), sends commands and waits for their acks (raising the typed
 error an agent answers with), fans events out to handlers, keeps driven devices' watchdogs fed,
 and can stop the whole fleet.
+
+It holds the lease of every device it drives (fleet/lease.py): taken at its first driving command
+(or by `drive`), renewed in the background, given back by `release` and `close`. Another client's
+driving commands to those devices are refused with `LeaseHeld` naming this client's `holder`.
 """
 
 from __future__ import annotations
 
 import collections
 import contextlib
+import getpass
 import logging
+import os
+import secrets
+import socket
 import struct
 import threading
 import time
@@ -18,9 +26,10 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from spirob_fleet.errors import DeviceTimeout, UnknownDevice
+from spirob_fleet.errors import DeviceTimeout, LeaseHeld, UnknownDevice
 from spirob_fleet.fleet import codec
 from spirob_fleet.fleet.keys import FleetKeys
+from spirob_fleet.fleet.lease import DRIVING_OPS
 from spirob_fleet.fleet.network import FleetNetwork, open_session
 
 log = logging.getLogger(__name__)
@@ -30,6 +39,19 @@ SLOW_OP_TIMEOUT_S = 15.0
 SLOW_OPS = frozenset({"add_object", "remove_object"})
 KEEPALIVE_PERIOD_S = 0.1
 RESYNC_PERIOD_S = 1.0
+LEASE_S = 3.0
+"""A lease lapses this long after its last renewal (a client that died frees its devices) …"""
+LEASE_RENEW_S = 1.0
+"""… and a live client renews it this often."""
+
+
+def default_holder() -> str:
+    """A holder name that says who and where: user@host/pid, and a tag telling two clients apart."""
+    try:
+        user = getpass.getuser()
+    except (KeyError, OSError):
+        user = "unknown"
+    return f"{user}@{socket.gethostname()}/{os.getpid()}:{secrets.token_hex(2)}"[:200]
 
 
 @dataclass(slots=True)
@@ -47,8 +69,19 @@ class TelemetryStats:
 class FleetClient:
     """A view of a fleet on a Zenoh session (the session is closed here only if `connect` opened it)."""
 
-    def __init__(self, session: Any, *, keys: FleetKeys | None = None, owns_session: bool = False) -> None:
+    def __init__(
+        self,
+        session: Any,
+        *,
+        keys: FleetKeys | None = None,
+        owns_session: bool = False,
+        holder: str | None = None,
+    ) -> None:
         self.keys = keys or FleetKeys()
+        self.holder = holder or default_holder()
+        """The name the agents show for the leases this client holds (`status`, LeaseHeld errors)."""
+        self._leases: dict[str, str] = {}
+        """device → the token of the lease this client holds on it."""
         self._session = session
         self._owns = owns_session
         self._cond = threading.Condition()
@@ -95,20 +128,22 @@ class FleetClient:
                 handler(device, True, self.alive[device])
 
     @classmethod
-    def connect(cls, network: FleetNetwork) -> FleetClient:
+    def connect(cls, network: FleetNetwork, *, holder: str | None = None) -> FleetClient:
         """Open a session for `network` and a client that closes it."""
         session = open_session(network)
         try:
-            return cls(session, keys=FleetKeys(network.fleet), owns_session=True)
+            return cls(session, keys=FleetKeys(network.fleet), owns_session=True, holder=holder)
         except Exception:
             session.close()
             raise
 
     def close(self) -> None:
-        """Stop keep-alives, undeclare subscribers (and close the session if this client opened it)."""
+        """Stop keep-alives, give the leases back, undeclare subscribers (and close the session if this
+        client opened it)."""
         self._stop.set()
         if self._background.is_alive():
             self._background.join()
+        self.release()
         for entity in [*self._subs, *self._queriers.values()]:
             with contextlib.suppress(Exception):
                 entity.undeclare()
@@ -272,6 +307,34 @@ class FleetClient:
         """
         if timeout_s is None:
             timeout_s = SLOW_OP_TIMEOUT_S if op in SLOW_OPS else COMMAND_TIMEOUT_S
+        if op not in DRIVING_OPS or "lease" in args:
+            return self._send(device, op, timeout_s, args)
+        token = self._leases.get(device) or self._take_lease(device)
+        try:
+            return self._send(device, op, timeout_s, {**args, "lease": token})
+        except LeaseHeld as exc:
+            if exc.holder is not None:  # our lease lapsed and another client took the device
+                self._leases.pop(device, None)
+                raise
+        # nobody holds it (our lease lapsed, or the agent restarted): take it again, once
+        self._leases.pop(device, None)
+        return self._send(device, op, timeout_s, {**args, "lease": self._take_lease(device)})
+
+    def _take_lease(self, device: str) -> str:
+        """Take (or renew) this client's lease on `device`; its token. LeaseHeld if another holds it."""
+        args: dict[str, Any] = {"holder": self.holder, "lease_s": LEASE_S}
+        token = self._leases.get(device)
+        if token is not None:
+            args["lease"] = token
+        token = self._send(device, "drive", COMMAND_TIMEOUT_S, args)["lease"]
+        self._leases[device] = token
+        return token
+
+    def holder_of(self, device: str, timeout_s: float = COMMAND_TIMEOUT_S) -> str | None:
+        """Who holds `device`'s lease now (None: nobody)."""
+        return self._send(device, "state", timeout_s, {}).get("holder")
+
+    def _send(self, device: str, op: str, timeout_s: float, args: dict[str, Any]) -> dict[str, Any]:
         payload = codec.encode_json({"op": op, **args})
         querier = self._queriers.get((device, timeout_s))
         if querier is None:
@@ -350,26 +413,52 @@ class FleetClient:
 
     # --- keep-alive and emergency stop --------------------------------------------------------------
     def drive(self, *devices: str) -> None:
-        """Keep these devices' watchdogs fed (a keep-alive every 0.1 s) until `release`."""
+        """Take these devices' leases (LeaseHeld if another client holds one) and keep their
+        watchdogs fed (a keep-alive every 0.1 s, which also renews the lease) until `release`."""
+        for device in devices:
+            if device not in self._leases:
+                self._take_lease(device)
         self._keepalive.update(devices)
 
     def release(self, *devices: str) -> None:
-        """Stop feeding these devices' watchdogs (all when none given)."""
+        """Stop feeding these devices' watchdogs and give their leases back (all when none given)."""
         if devices:
             self._keepalive.difference_update(devices)
         else:
             self._keepalive.clear()
+        for device in devices or list(self._leases):
+            token = self._leases.pop(device, None)
+            if token is None:
+                continue
+            try:
+                self._send(device, "release", KEEPALIVE_PERIOD_S * 5, {"lease": token})
+            except Exception as exc:  # the lease lapses by itself LEASE_S after its last renewal
+                log.info("release of %s's lease not confirmed: %r", device, exc)
 
     def _background_loop(self) -> None:
         next_sync = time.monotonic() + RESYNC_PERIOD_S
+        next_renew = time.monotonic() + LEASE_RENEW_S
         while not self._stop.wait(KEEPALIVE_PERIOD_S):
             for device in list(self._keepalive):
                 with contextlib.suppress(Exception):  # a silent device is the watchdog's business
                     self.command(device, "keepalive", timeout_s=KEEPALIVE_PERIOD_S)
+            if time.monotonic() >= next_renew:
+                next_renew = time.monotonic() + LEASE_RENEW_S
+                self._renew_leases()
             if time.monotonic() >= next_sync:
                 next_sync += RESYNC_PERIOD_S
                 with contextlib.suppress(Exception):
                     self._fetch_alive(timeout_s=0.5)
+
+    def _renew_leases(self) -> None:
+        for device in [d for d in list(self._leases) if d not in self._keepalive]:
+            try:
+                self._take_lease(device)
+            except LeaseHeld as exc:  # it lapsed (this process stalled) and another client took it
+                self._leases.pop(device, None)
+                log.warning("lost the lease of %s: %s", device, exc.message)
+            except Exception as exc:  # a silent device: the lease lapses there by itself
+                log.debug("lease renewal of %s failed: %r", device, exc)
 
     def estop(self, reason: str = "emergency stop") -> None:
         """Stop every device of the fleet: safe state, fault latched until each is reset."""

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from spirob_fleet.cable.models import CableMode, CableReading, GroupState, Lifecycle
-from spirob_fleet.errors import COMMAND_ERRORS, CommandError, DeviceTimeout
+from spirob_fleet.errors import COMMAND_ERRORS, CommandError, DeviceTimeout, LeaseHeld
 from spirob_fleet.errors import NotSupported as NotSupported  # re-exported: ops raise codec.NotSupported
 
 LIFECYCLES: tuple[Lifecycle, ...] = tuple(Lifecycle)
@@ -148,17 +148,12 @@ def decode_json(payload: bytes) -> dict[str, Any]:
 
 
 def error_payload(exc: CommandError, op: str | None) -> bytes:
-    """The error reply of a refused command."""
-    return encode_json(
-        {
-            "ok": False,
-            "code": exc.code,
-            "message": exc.message,
-            "hint": exc.hint,
-            "device": exc.device,
-            "op": op,
-        }
-    )
+    """The error reply of a refused command (a `leased` one names the lease's holder)."""
+    data = {"ok": False, "code": exc.code, "message": exc.message, "hint": exc.hint, "device": exc.device,
+            "op": op}
+    if isinstance(exc, LeaseHeld):
+        data["holder"] = exc.holder
+    return encode_json(data)
 
 
 def raise_error(payload: bytes, device: str) -> None:
@@ -173,4 +168,8 @@ def raise_error(payload: bytes, device: str) -> None:
             ) from None
         raise CommandError(f"{device}: {text}", device=device) from None
     cls = FLEET_ERRORS.get(str(data.get("code")), CommandError)
-    raise cls(str(data.get("message")), device=data.get("device") or device, hint=data.get("hint"))
+    message, where, hint = str(data.get("message")), data.get("device") or device, data.get("hint")
+    if cls is LeaseHeld:
+        holder = data.get("holder")
+        raise LeaseHeld(message, device=where, hint=hint, holder=holder if isinstance(holder, str) else None)
+    raise cls(message, device=where, hint=hint)

@@ -22,6 +22,7 @@ from spirob_fleet.errors import AgentFailure, BadRequest, CommandError, DeviceFa
 from spirob_fleet.fleet import codec
 from spirob_fleet.fleet import requests as rq
 from spirob_fleet.fleet.events import Event
+from spirob_fleet.fleet.lease import DRIVING_OPS
 
 if TYPE_CHECKING:
     from spirob_fleet.fleet.agent import DeviceAgent
@@ -90,6 +91,8 @@ class OpHandler:
             "object_poses": self._scene_value,
             "body_points": self._scene_value,
             "catch_up": self._catch_up,
+            "drive": self._drive,
+            "release": self._release,
         }
 
     @property
@@ -109,6 +112,8 @@ class OpHandler:
                 raise BadRequest(f"unknown op {op!r}", hint="ops: " + ", ".join(self.ops))
             req = rq.validate_request(op, data)
             with agent._lock:
+                if op in DRIVING_OPS:
+                    agent.lease.check(op, req.lease, agent.now_s())
                 if agent.estop_reason is not None and op not in ALLOWED_IN_ESTOP:
                     raise DeviceFault(
                         f"{agent.name}: emergency stop ({agent.estop_reason}) is latched",
@@ -147,6 +152,20 @@ class OpHandler:
             err = AgentFailure(f"{agent.name}: {op} failed inside the agent: {rq.cap_text(repr(exc))}",
                                device=agent.name, hint="a bug: report it with the agent's log")
             return False, codec.error_payload(err, op), events
+
+    # --- ownership (see fleet/lease.py) ------------------------------------------------------------
+    def _drive(self, req: rq.DriveRequest, events: list[Event]) -> dict:
+        agent = self.agent
+        token, new = agent.lease.take(req.holder, req.lease_s, req.lease, agent.now_s())
+        if new:
+            events.append(Event("lease", f"driven by {req.holder!r}", {"holder": req.holder}))
+        return {"lease": token, "holder": req.holder, "lease_s": req.lease_s}
+
+    def _release(self, req: rq.ReleaseRequest, events: list[Event]) -> dict:
+        holder = self.agent.lease.release(req.lease, self.agent.now_s())
+        if holder is not None:
+            events.append(Event("lease", f"released by {holder!r}", {"holder": None}))
+        return {"released": holder is not None}
 
     # --- lifecycle ---------------------------------------------------------------------------------
     def _activate(self, req: rq.ActivateRequest, events: list[Event]) -> dict:
@@ -230,6 +249,7 @@ class OpHandler:
             "ops": self.ops,
             "scene_ops": [op for op, m in SCENE_OPS.items() if hasattr(agent.backend, m)],
             "follows_mount": bool(cfg.mount and hasattr(agent.backend, "set_mount_pose")),
+            "holder": agent.lease.holder(agent.now_s()),
         }
         if isinstance(info, GroupInfo):
             out["cables"] = [{"name": c.name, **c.limits.model_dump()} for c in info.cables]
@@ -242,6 +262,7 @@ class OpHandler:
     def _state(self, req: rq.StateRequest, events: list[Event]) -> dict:
         state = self.agent.latest
         out = codec.state_to_dict(state) if self.agent.is_group else state.to_dict()
+        out["holder"] = self.agent.lease.holder(self.agent.now_s())
         lag = self.agent.lag_s()
         if lag is not None:
             out["sim_lag_s"] = lag

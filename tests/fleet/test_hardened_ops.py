@@ -78,6 +78,13 @@ def _j(data: Any) -> bytes:
     return json.dumps(data).encode()
 
 
+def raw_lease(session: Any, key: str) -> str:
+    """Take the device's lease from a raw session (as an outside operator's program would)."""
+    ok, reply, _ = send_raw(session, key, _j({"op": "drive", "holder": "raw operator"}))
+    assert ok, reply
+    return reply["result"]["lease"]
+
+
 MALFORMED = [
     # (payload, what it is)
     (b"[" * 5000 + b"]" * 5000, "JSON nested 5000 deep (RecursionError in json)"),
@@ -133,12 +140,14 @@ def test_boolean_cable_is_refused_where_an_index_is_served(fleet):
     agent, client, raw = fleet
     key = client.keys.cmd(agent.name)
     client.activate(agent.name)
-    ok, reply, _ = send_raw(raw, key, _j({"op": "cables", "commands": [
+    client.release(agent.name)
+    lease = raw_lease(raw, key)
+    ok, reply, _ = send_raw(raw, key, _j({"op": "cables", "lease": lease, "commands": [
         {"cable": True, "mode": "speed", "setpoint": -0.01}]}))
     assert not ok and reply["code"] == "bad_request" and "cable" in reply["message"]
     time.sleep(0.05)
     assert agent.latest.modes[1].value != "speed"  # cable 1 was not driven
-    ok, _, _ = send_raw(raw, key, _j({"op": "cables", "commands": [
+    ok, _, _ = send_raw(raw, key, _j({"op": "cables", "lease": lease, "commands": [
         {"cable": 1, "mode": "speed", "setpoint": -0.01}]}))
     assert ok
 
@@ -162,16 +171,19 @@ def test_record_writes_only_under_the_runs_folder(fleet, tmp_path):
     agent, client, raw = fleet
     key = client.keys.cmd(agent.name)
     outside = tmp_path / "elsewhere"
+    lease = raw_lease(raw, key)
     for run_dir in [str(outside), str(tmp_path / "runs" / ".." / "elsewhere"), "/etc/spirob", "../x"]:
-        ok, reply, _ = send_raw(raw, key, _j({"op": "record", "run_dir": run_dir, "recording_id": "r1"}))
+        ok, reply, _ = send_raw(raw, key, _j({"op": "record", "run_dir": run_dir, "recording_id": "r1",
+                                              "lease": lease}))
         assert not ok and "outside the agent's runs folder" in reply["message"], run_dir
     assert not outside.exists()
     (tmp_path / "runs").mkdir()
     (tmp_path / "runs" / "a_file").write_text("not a folder")
     ok, reply, _ = send_raw(raw, key, _j({"op": "record", "run_dir": str(tmp_path / "runs" / "a_file"),
-                                          "recording_id": "r1"}))
+                                          "recording_id": "r1", "lease": lease}))
     assert not ok and "is not a folder" in reply["message"]
-    ok, reply, _ = send_raw(raw, key, _j({"op": "record", "run_dir": "run_1", "recording_id": "r1"}))
+    ok, reply, _ = send_raw(raw, key, _j({"op": "record", "run_dir": "run_1", "recording_id": "r1",
+                                          "lease": lease}))
     assert ok and reply["result"]["run_dir"] == str((tmp_path / "runs" / "run_1").resolve())
     assert (tmp_path / "runs" / "run_1" / "r1.txt").exists()
 
@@ -186,11 +198,13 @@ def test_nan_and_infinite_objects_are_refused_and_an_unstable_sim_is_recovered_b
         {"kind": "sphere", "diameter_m": 0.04, "position_m": [1e300, 0.3, 0.02]},
         {"kind": "sphere", "diameter_m": 0.04, "position_m": [0.3, 0.3, 0.02], "quat_wxyz": [0, 0, 0, 0]},
     ]
+    lease = raw_lease(raw, key)
     for spec in bad_specs:
-        ok, reply, _ = send_raw(raw, key, json.dumps({"op": "add_object", "spec": spec}).encode())
+        ok, reply, _ = send_raw(raw, key, _j({"op": "add_object", "spec": spec, "lease": lease}))
         assert not ok and reply["code"] in COMMAND_ERRORS, spec
     assert agent.backend.world.object_names() == []  # none reached MuJoCo
     assert agent.backend.lifecycle is Lifecycle.CONFIGURED
+    assert send_raw(raw, key, _j({"op": "release", "lease": lease}))[0]
     # a blow-up the checks cannot foresee (here: the state itself made NaN) faults the device ...
     client.activate(name)
     client.set_cable(name, "left", "speed", -0.02)
