@@ -180,14 +180,10 @@ class CableGroupBase:
         limits = self._info.cables[index].limits
         name = self._info.cables[index].name
         value = command.setpoint
-        if command.mode is CableMode.POSITION:
-            low, high, unit = limits.min_length_m, limits.max_length_m, "m"
-        elif command.mode is CableMode.SPEED:
-            low, high, unit = -limits.max_speed_m_s, limits.max_speed_m_s, "m/s"
-        elif command.mode is CableMode.FORCE:
-            low, high, unit = 0.0, limits.max_tension_n, "N"
-        else:
+        bounds = limits.setpoint_range(command.mode)
+        if bounds is None:
             return index, command.mode, 0.0
+        low, high, unit = bounds
         if not low <= value <= high:
             raise SetpointOutOfRange(
                 f"{device}/{name}: {command.mode.value} setpoint {value:g} {unit} is outside "

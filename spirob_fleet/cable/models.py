@@ -51,6 +51,16 @@ class CableLimits(_Frozen):
     max_speed_m_s: float = Field(0.5, gt=0)
     max_tension_n: float = Field(100.0, gt=0)
 
+    def setpoint_range(self, mode: CableMode) -> tuple[float, float, str] | None:
+        """(lowest, highest, unit) of a setpoint in `mode`; None for a mode without a setpoint."""
+        if mode is CableMode.POSITION:
+            return self.min_length_m, self.max_length_m, "m"
+        if mode is CableMode.SPEED:
+            return -self.max_speed_m_s, self.max_speed_m_s, "m/s"
+        if mode is CableMode.FORCE:
+            return 0.0, self.max_tension_n, "N"
+        return None
+
     @model_validator(mode="after")
     def _ordered(self) -> CableLimits:
         if self.min_length_m >= self.max_length_m:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -41,6 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     val = msub.add_parser("validate", help="check mission files; errors name file, line and field")
     val.add_argument("files", type=Path, nargs="+")
+    val.add_argument("--devices", type=Path, default=Path("devices"),
+                     help="device files to check devices, cables and limits against")
     val.set_defaults(func=_validate)
 
     schema = msub.add_parser("schema", help="print (or write) the JSON Schema of mission files")
@@ -58,15 +61,46 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _validate(args: argparse.Namespace) -> int:
+    """Check every file (not only up to the first bad one); exit 2 if any is bad."""
+    from spirob_fleet.mission.device_checks import load_devices
+
+    devices, device_problems = ({}, [])
+    if args.devices.is_dir():
+        devices, device_problems = load_devices(args.devices)
+        for problem in device_problems:
+            print(f"{args.devices}: {problem}")
+    else:
+        print(f"note: no device folder {args.devices}: devices, cables and limits not checked")
+    bad = 0
+    for path in args.files:
+        problems, summary = _validate_one(path, devices if args.devices.is_dir() else None)
+        if problems:
+            bad += 1
+            print(f"{path}: INVALID")
+            for problem in problems:
+                print("  " + problem.replace("\n", "\n  "))
+        else:
+            print(f"{path}: ok — {summary}")
+    if bad:
+        print(f"{bad} of {len(args.files)} mission files are invalid", file=sys.stderr)
+    return 2 if bad or device_problems else 0
+
+
+def _validate_one(path: Path, devices: dict | None) -> tuple[list[str], str]:
+    """(problems, summary) of one mission file; never raises for anything a file can contain."""
+    from spirob_fleet.errors import SpirobError
     from spirob_fleet.mission.build import check_buildable
+    from spirob_fleet.mission.device_checks import check_against_devices
     from spirob_fleet.mission.spec import load_mission
 
-    for path in args.files:
+    try:
         spec = load_mission(path)
         check_buildable(spec.steps)
-        devices = ", ".join(spec.devices())
-        print(f"{path}: ok — mission {spec.name!r}, {len(spec.steps)} steps, devices: {devices}")
-    return 0
+    except SpirobError as exc:
+        return [str(exc)], ""
+    problems = [] if devices is None else check_against_devices(spec, devices)
+    summary = f"mission {spec.name!r}, {len(spec.steps)} steps, devices: {', '.join(spec.devices())}"
+    return problems, summary
 
 
 def _schema(args: argparse.Namespace) -> int:

@@ -137,6 +137,11 @@ class SceneStep(StepBase):
     add: list[dict[str, Any]] = []
     remove: list[str] = []
 
+    @model_validator(mode="after")
+    def _objects(self) -> SceneStep:
+        check_objects(self.add, "add")
+        return self
+
 
 class DroneStep(StepBase):
     """One drone action over MAVLink, confirmed by the autopilot and by telemetry."""
@@ -353,6 +358,12 @@ class MissionSpec(_Frozen):
     steps: list[Step] = Field(min_length=1)
 
     @model_validator(mode="after")
+    def _scene_objects(self) -> MissionSpec:
+        for device, objects in self.scene.items():
+            check_objects(objects, f"scene.{device}")
+        return self
+
+    @model_validator(mode="after")
     def _known_waypoints(self) -> MissionSpec:
         known = ", ".join(sorted(self.waypoints)) or "none"
         for step in _every_step(self.steps):
@@ -376,6 +387,27 @@ class MissionSpec(_Frozen):
             if until is not None and not until.device.startswith("${"):  # a `${var}` is filled in later
                 found.add(until.device)
         return sorted(found)
+
+
+def check_objects(objects: list[dict[str, Any]], where: str) -> None:
+    """ValueError for the first object spec the simulation would refuse (unknown kind, NaN position,
+    negative size …); specs with a `${var}` are checked when the repeat fills them in."""
+    from spirob_fleet.errors import SceneError
+    from spirob_fleet.sim.objects import parse_object
+
+    for i, obj in enumerate(objects):
+        if "${" in json.dumps(obj, default=str):
+            continue
+        try:
+            parse_object(obj)
+        except SceneError as exc:
+            hint = f" ({exc.hint})" if exc.hint else ""
+            raise ValueError(f"{where}[{i}]: {exc.message}{hint}") from None
+
+
+def every_step(steps: list[Any]) -> Iterator[Any]:
+    """Each step and, depth first, the steps inside it (a composite's and a recovery's)."""
+    return _every_step(steps)
 
 
 def _every_step(steps: list[Any]) -> Iterator[Any]:
