@@ -96,6 +96,7 @@ def agent_proc(endpoint: str, device_file: Path, *extra: str) -> subprocess.Pope
         endpoint,
         "--backend",
         "ideal",
+        "--insecure",  # its embedded router is open
         *extra,
     ]
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -53,7 +53,7 @@ SAFE_POLL_S = 0.002
 
 def _agent(endpoint: str, name: str, backend: str) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "spirob_fleet.cli", "agent", str(DEVICES / f"{name}.yaml"),
-           "--backend", backend, "--connect", endpoint]
+           "--backend", backend, "--connect", endpoint, "--insecure"]  # its embedded router is open
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 

@@ -16,7 +16,9 @@ from collections.abc import Sequence
 from spirob_fleet import __version__
 from spirob_fleet.errors import SpirobError
 
-COMMAND_MODULES: tuple[str, ...] = ("design", "sim", "fleet", "mission", "teleop", "drone", "logs", "demo")
+COMMAND_MODULES: tuple[str, ...] = (
+    "design", "sim", "fleet", "mission", "teleop", "drone", "logs", "demo", "security",
+)
 """Modules under spirob_fleet.commands, in the order `--help` lists them."""
 
 

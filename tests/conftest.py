@@ -22,3 +22,20 @@ def tcp_port() -> int:
 @pytest.fixture
 def udp_port() -> int:
     return free_port(socket.SOCK_DGRAM)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _fleet_config_dir(tmp_path_factory: pytest.TempPathFactory):
+    """Fleet credentials made by tests (and the processes they start) go to a temporary folder, never
+    to ~/.config/spirob-fleet."""
+    import os
+
+    from spirob_fleet.fleet.credentials import CONFIG_DIR_ENV
+
+    old = os.environ.get(CONFIG_DIR_ENV)
+    os.environ[CONFIG_DIR_ENV] = str(tmp_path_factory.mktemp("spirob-config"))
+    yield
+    if old is None:
+        os.environ.pop(CONFIG_DIR_ENV, None)
+    else:
+        os.environ[CONFIG_DIR_ENV] = old

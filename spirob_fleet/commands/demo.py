@@ -82,15 +82,17 @@ def _connect(endpoint: str, up: subprocess.Popen, log_path: Path, deadline: floa
     """A FleetClient once the fleet's router answers (it takes a moment to start)."""
     from spirob_fleet.errors import SpirobError
     from spirob_fleet.fleet.client import FleetClient
+    from spirob_fleet.fleet.credentials import OPERATOR_USER, user_file
     from spirob_fleet.fleet.network import FleetNetwork
 
+    operator = str(user_file("default", OPERATOR_USER))  # `up` makes it on its first run
     while True:
         if up.poll() is not None:
             raise ConfigError(
                 f"the fleet stopped at start (exit code {up.returncode})", hint=f"see {log_path}"
             )
         try:
-            return FleetClient.connect(FleetNetwork(connect=(endpoint,)))
+            return FleetClient.connect(FleetNetwork(connect=(endpoint,), credentials=operator))
         except SpirobError:
             if time.monotonic() > deadline:
                 raise

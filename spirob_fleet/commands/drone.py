@@ -87,6 +87,12 @@ def _zenoh_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--zenoh-connect", action="append", default=[], help="tcp/127.0.0.1:PORT (repeatable)")
     p.add_argument("--fleet", default="default")
     p.add_argument("--name", default=None, help="drone device name (default: the device file's, or 'drone')")
+    p.add_argument("--zenoh-mode", choices=["peer", "client"], default="peer",
+                   help="client to join a fleet's router (as `up` starts it), peer for a direct link")
+    p.add_argument("--network", metavar="YAML", help="a FleetNetwork file instead of the --zenoh-* flags")
+    from spirob_fleet.commands.security import add_security_args
+
+    add_security_args(p)  # the drone's processes authenticate as the drone's agent user
 
 
 def _link_args(p: argparse.ArgumentParser) -> None:
@@ -155,8 +161,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     session = None
     try:
-        if args.zenoh_listen or args.zenoh_connect:
-            session = _open_zenoh(args)
+        if args.zenoh_listen or args.zenoh_connect or args.network:
+            session = _open_zenoh(args, name)
             from spirob_fleet.drone.payload import subscribe_payload
             from spirob_fleet.fleet.keys import FleetKeys
 
@@ -186,12 +192,22 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
-def _open_zenoh(args: argparse.Namespace) -> Any:
-    import zenoh
+def _open_zenoh(args: argparse.Namespace, name: str) -> Any:
+    """The drone process's session: a --network file or the --zenoh-* flags, with the credentials of
+    the drone's agent user (commands/security.py); multicast scouting off either way."""
+    from spirob_fleet.commands.security import credentials_for
+    from spirob_fleet.fleet.credentials import agent_user
+    from spirob_fleet.fleet.network import FleetNetwork, open_session
+    from spirob_fleet.yamlio import load_yaml_model
 
-    from spirob_fleet.drone.zenoh_conf import peer_config
-
-    return zenoh.open(peer_config(listen=args.zenoh_listen, connect=args.zenoh_connect))
+    if args.network:
+        net = load_yaml_model(args.network, FleetNetwork, what="network file")
+    else:
+        net = FleetNetwork(fleet=args.fleet, mode=args.zenoh_mode, listen=tuple(args.zenoh_listen),
+                           connect=tuple(args.zenoh_connect))
+    if args.insecure or args.credentials or net.credentials is None:
+        net = net.model_copy(update={"credentials": credentials_for(args, net.fleet, agent_user(name))})
+    return open_session(net)
 
 
 def _link(args: argparse.Namespace, **overrides: Any) -> Any:
@@ -300,7 +316,7 @@ def _cmd_bridge(args: argparse.Namespace) -> int:
     name = args.name or (settings.name if settings else "drone")
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    session = _open_zenoh(args)
+    session = _open_zenoh(args, name)
     try:
         # its own component id, so acks meant for the mission's link (component 190) are not taken as its
         # own; no GCS heartbeat once connected, so the vehicle's GCS failsafe follows the controlling link

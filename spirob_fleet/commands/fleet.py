@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from spirob_fleet.commands.security import add_security_args, credentials_for, secure_router
 from spirob_fleet.errors import ConfigError, SpirobError
 
 DEFAULT_DEVICES_DIR = "devices"
@@ -37,10 +38,18 @@ def _add_network(p: argparse.ArgumentParser, *, listen_default: list[str] | None
     )
     g.add_argument("--network", metavar="YAML", help="a FleetNetwork file (fleet, mode, listen, connect, …)")
     g.add_argument("--multicast-scouting", action="store_true", help="find peers on the LAN by multicast")
+    add_security_args(g)
 
 
-def network_from_args(args: argparse.Namespace, *, mode: str | None = None, no_connect: bool = False) -> Any:
-    """The FleetNetwork the network flags describe (a --network file first, flags on top)."""
+def network_from_args(
+    args: argparse.Namespace,
+    *,
+    mode: str | None = None,
+    no_connect: bool = False,
+    user: str | None = "operator",
+) -> Any:
+    """The FleetNetwork the network flags describe (a --network file first, flags on top), with the
+    credentials of `user` (see commands/security.py; None: a router, which takes users instead)."""
     from spirob_fleet.fleet.network import FleetNetwork
     from spirob_fleet.yamlio import load_yaml_model
 
@@ -58,6 +67,11 @@ def network_from_args(args: argparse.Namespace, *, mode: str | None = None, no_c
         update["listen"] = tuple(args.listen)
     if args.multicast_scouting:
         update["multicast_scouting"] = True
+    fleet = update.get("fleet", net.fleet)
+    if args.insecure:
+        update.update(credentials=None, users_file=None, acl_file=None)
+    if user is not None and (args.insecure or args.credentials or net.credentials is None):
+        update["credentials"] = credentials_for(args, fleet, user)
     try:
         return FleetNetwork.model_validate({**net.model_dump(), **update})
     except ValueError as exc:
@@ -84,10 +98,11 @@ def _load_device(path: str, backend: str | None) -> Any:
 
 # --- agent / router / up ---------------------------------------------------------------------------
 def _cmd_agent(args: argparse.Namespace) -> int:
+    from spirob_fleet.fleet.credentials import agent_user
     from spirob_fleet.fleet.runner import run_agent
 
     config = _load_device(args.device_file, args.backend)
-    network = network_from_args(args)
+    network = network_from_args(args, user=agent_user(config.name))
     stop = _stop_on_signals()
 
     def ready(agent: Any) -> None:
@@ -113,9 +128,15 @@ def _cmd_agent(args: argparse.Namespace) -> int:
 
 
 def _cmd_router(args: argparse.Namespace) -> int:
+    from spirob_fleet.commands.security import device_list
+    from spirob_fleet.fleet.network import DEFAULT_ROUTER_ENDPOINT
     from spirob_fleet.fleet.runner import run_router
 
-    network = network_from_args(args, mode="router", no_connect=True)
+    network = network_from_args(args, mode="router", no_connect=True, user=None)
+    update: dict[str, Any] = {} if network.listen else {"listen": (DEFAULT_ROUTER_ENDPOINT,)}
+    if args.insecure or not (network.users_file and network.acl_file):  # a --network file may bring its own
+        update.update(secure_router(args, network.fleet, device_list(args.devices), f"{args.devices}/"))
+    network = network.model_copy(update=update)
     stop = _stop_on_signals()
     run_router(
         network,
@@ -140,7 +161,10 @@ def _cmd_up(args: argparse.Namespace) -> int:
     skip = set(args.skip or [])
     configs = [(f, load_device_file(f)) for f in files]
     configs = [(f, c) for f, c in configs if c.name not in skip]
-    router_net = FleetNetwork(fleet=args.fleet, mode=ZenohMode.ROUTER, listen=tuple(args.listen), connect=())
+    secured = secure_router(args, args.fleet, [(c.name, c.mount) for _, c in configs],
+                            f"{args.devices if not args.only else ', '.join(args.only)}")
+    router_net = FleetNetwork(fleet=args.fleet, mode=ZenohMode.ROUTER, listen=tuple(args.listen), connect=(),
+                              **secured)
     stop = _stop_on_signals()
     router = open_session(router_net)
     children: list[tuple[str, subprocess.Popen]] = []
@@ -169,13 +193,19 @@ def _cmd_up(args: argparse.Namespace) -> int:
 
 
 def _processes_for(path: Path, config: Any, args: argparse.Namespace, endpoints: list[str]) -> list:
-    """(label, argv) of the processes that serve one device file in `up`."""
+    """(label, argv) of the processes that serve one device file in `up`, each with its own credentials."""
     from spirob_fleet.device_config import DeviceKind
+    from spirob_fleet.fleet.credentials import agent_user, user_file
 
     cli = [sys.executable, "-m", "spirob_fleet.cli"]
+    if args.insecure:
+        auth = ["--insecure"]
+    else:
+        auth = ["--credentials", str(user_file(args.fleet, agent_user(config.name), args.config_dir))]
     if config.kind is DeviceKind.DRONE:
         # the drone area's own processes: the built-in vehicle (backend sim) and the MAVLink → Zenoh bridge
-        zenoh_args = ["--fleet", args.fleet, *(x for e in endpoints for x in ("--zenoh-connect", e))]
+        zenoh_args = ["--fleet", args.fleet, "--zenoh-mode", "client", *auth,
+                      *(x for e in endpoints for x in ("--zenoh-connect", e))]
         out = []
         if config.backend == "sim":
             out.append(
@@ -184,7 +214,7 @@ def _processes_for(path: Path, config: Any, args: argparse.Namespace, endpoints:
         out.append((f"{config.name} (bridge)", [*cli, "drone", "bridge", "--device", str(path), *zenoh_args]))
         return out
     cmd = [*cli, "agent", str(path), "--fleet", args.fleet, *(x for e in endpoints for x in ("--connect", e))]
-    cmd += ["--runs-dir", str(args.runs_dir)]
+    cmd += ["--runs-dir", str(args.runs_dir), *auth]
     if args.backend and config.kind is DeviceKind.CABLE_GROUP:
         cmd += ["--backend", args.backend]
     return [(config.name, cmd)]
@@ -331,6 +361,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--backend", help="backend for every cable group (pose mounts keep theirs)")
     p.add_argument("--fleet", default="default")
     p.add_argument("--runs-dir", default="runs", help="the folder the agents may record runs under")
+    p.add_argument("--config-dir", metavar="DIR", help="folder of the fleets' credentials")
+    p.add_argument("--insecure", action="store_true",
+                   help="no authentication or access control (a lab bench only: it says so loudly)")
     p.add_argument(
         "--listen",
         action="append",
@@ -381,8 +414,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_cmd)
 
     p = sub.add_parser("router", help="run an embedded Zenoh router (fleets across hosts)")
+    p.add_argument("--devices", default=DEFAULT_DEVICES_DIR, help="device files the ACL is generated from")
     _add_network(p, listen_default=None)
-    p.set_defaults(func=lambda a: _cmd_router(_default_listen(a)))
+    p.set_defaults(func=_cmd_router)
 
 
 def _default_listen(args: argparse.Namespace) -> argparse.Namespace:

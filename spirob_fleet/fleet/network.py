@@ -13,11 +13,13 @@ from __future__ import annotations
 import json
 import re
 from enum import StrEnum
+from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from spirob_fleet.errors import ConfigError
+from spirob_fleet.fleet.credentials import read_credentials
 
 DEFAULT_ROUTER_ENDPOINT = "tcp/127.0.0.1:7447"
 """Where `spirob-fleet router` and `spirob-fleet up` listen, and where agents connect by default."""
@@ -43,6 +45,13 @@ class FleetNetwork(BaseModel):
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = (DEFAULT_ROUTER_ENDPOINT,)
     multicast_scouting: bool = False
+    credentials: str | None = Field(
+        None, description="this process's user file ({user, password}, mode 0600; fleet/credentials.py)"
+    )
+    users_file: str | None = Field(
+        None, description="router: the usrpwd dictionary (user:password lines) every session must match"
+    )
+    acl_file: str | None = Field(None, description="router: the access_control block to apply (JSON5)")
     extra_json5: dict[str, Any] = Field(
         default_factory=dict,
         description="extra zenoh config entries by path, e.g. {'transport/auth/usrpwd/user': 'x'}",
@@ -65,6 +74,19 @@ class FleetNetwork(BaseModel):
         conf.insert_json5("listen/endpoints", json.dumps(list(self.listen)))
         conf.insert_json5("connect/endpoints", json.dumps(list(self.connect)))
         conf.insert_json5("scouting/multicast/enabled", json.dumps(self.multicast_scouting))
+        if self.credentials is not None:
+            user, password = read_credentials(self.credentials)
+            conf.insert_json5("transport/auth/usrpwd/user", json.dumps(user))
+            conf.insert_json5("transport/auth/usrpwd/password", json.dumps(password))
+        if self.users_file is not None:
+            conf.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(self.users_file))
+        if self.acl_file is not None:
+            try:
+                conf.insert_json5("access_control", Path(self.acl_file).read_text())
+            except OSError as exc:
+                raise ConfigError(f"cannot read ACL {self.acl_file}: {exc.strerror}") from None
+            except zenoh.ZError as exc:
+                raise ConfigError(f"ACL {self.acl_file} is not a valid access_control block: {exc}") from None
         for path, value in self.extra_json5.items():
             conf.insert_json5(path, json.dumps(value))
         return conf
@@ -77,9 +99,12 @@ def open_session(network: FleetNetwork) -> Any:
     try:
         return zenoh.open(network.zenoh_config())
     except zenoh.ZError as exc:
-        hint = (
-            "is a router running? start one with `spirob-fleet router` or use --mode peer"
-            if network.mode is ZenohMode.CLIENT
-            else "check that the listen port is free and the endpoints are valid"
-        )
+        if network.mode is not ZenohMode.CLIENT:
+            hint = "check that the listen port is free and the endpoints are valid"
+        elif network.credentials is None:
+            hint = ("is a router running (`spirob-fleet up` / `router`)? A secured router refuses a session "
+                    "without credentials: pass --credentials FILE (see deploy/README.md)")
+        else:
+            hint = ("is a router running? Are these the credentials of its fleet (a router without "
+                    "credentials refuses them too; then pass --insecure)?")
         raise ConfigError(f"cannot open a zenoh session ({network.mode.value}): {exc}", hint=hint) from None

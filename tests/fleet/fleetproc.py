@@ -21,7 +21,9 @@ def free_tcp_port() -> int:
 
 def start_agent(endpoint: str, device_file: Path | str, *extra: str) -> subprocess.Popen:
     """An agent process for a device file, connected to the router at `endpoint`."""
-    cmd = [sys.executable, "-m", "spirob_fleet.cli", "agent", str(device_file), "--connect", endpoint, *extra]
+    # an open bench (the embedded test routers take no credentials; tests/security proves the secured one)
+    cli = [sys.executable, "-m", "spirob_fleet.cli"]
+    cmd = [*cli, "agent", str(device_file), "--connect", endpoint, "--insecure", *extra]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 

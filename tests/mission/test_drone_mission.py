@@ -172,10 +172,11 @@ def live_fleet(tmp_path: Path, tcp_port: int, udp_port: int) -> Iterator[tuple[s
         procs.append(subprocess.Popen([*CLI, *args], stdout=out, stderr=subprocess.STDOUT, cwd=ROOT))
 
     try:
-        start("router", "router", "--listen", endpoint)
+        # an open lab bench (the secured fleet is proved in tests/security and tests/fleet/test_cli.py)
+        start("router", "router", "--listen", endpoint, "--insecure")
         time.sleep(0.5)
-        start("agent", "agent", str(devices / "drone_arm.yaml"), "--connect", endpoint)
-        drone_args = ("--device", str(devices / "drone.yaml"), "--zenoh-connect", endpoint)
+        start("agent", "agent", str(devices / "drone_arm.yaml"), "--connect", endpoint, "--insecure")
+        drone_args = ("--device", str(devices / "drone.yaml"), "--zenoh-connect", endpoint, "--insecure")
         start("vehicle", "drone", "sim", *drone_args)
         start("bridge", "drone", "bridge", *drone_args)
         yield endpoint, devices
