@@ -139,8 +139,9 @@ def read_yaml(path: str | Path, *, what: str = "file") -> tuple[Any, yaml.Node |
     if "\x00" in text:
         raise ConfigError(f"{path}: contains NUL bytes, so it is not a text file",
                           hint="is it the right file?")
-    loader = _BoundedLoader(text)
+    loader = None
     try:
+        loader = _BoundedLoader(text)  # its reader refuses control characters right away
         root = loader.get_single_node()
         if root is None:
             return None, None
@@ -156,7 +157,8 @@ def read_yaml(path: str | Path, *, what: str = "file") -> tuple[Any, yaml.Node |
         where = f"{path}:{mark.line + 1}" if mark else str(path)
         raise ConfigError(f"{where}: not valid YAML: {getattr(exc, 'problem', None) or exc}") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def load_yaml_model(path: str | Path, model: type[M], *, what: str = "file") -> M:
