@@ -12,6 +12,7 @@ from typing import Any
 
 from spirob_fleet.drone.frames import attitude_enu_quat, ned_to_enu
 from spirob_fleet.drone.state import LinkLost, VehicleState
+from spirob_fleet.fleet.codec import JSON_ENCODING
 from spirob_fleet.fleet.keys import FleetKeys
 
 
@@ -42,8 +43,8 @@ class DroneBridge:
         self.keys = keys
         self.drone = drone
         self.period_s = 1.0 / rate_hz
-        self._pose_pub = session.declare_publisher(keys.pose(drone))
-        self._event_pub = session.declare_publisher(keys.event(drone))
+        self._pose_pub = session.declare_publisher(keys.pose(drone), encoding=JSON_ENCODING)
+        self._event_pub = session.declare_publisher(keys.event(drone), encoding=JSON_ENCODING)
         self._stop = threading.Event()
         self.published = 0
         link.on_link_lost(self._on_lost)

@@ -25,7 +25,10 @@ MAX_OBJECT_MASS_KG = 1000.0
 Coord = Annotated[float, Field(ge=-MAX_SCENE_M, le=MAX_SCENE_M)]
 Vec3 = tuple[Coord, Coord, Coord]
 Quat = tuple[float, float, float, float]
-PositiveLength = Annotated[float, Field(gt=0, le=10.0)]
+MIN_SIZE_M = 1e-4
+"""Smallest object dimension (0.1 mm, far below the paper's 5.6 mm): smaller, volumes and masses
+underflow to zero (a 1e-320 m ball divided its mass by a zero volume)."""
+PositiveLength = Annotated[float, Field(ge=MIN_SIZE_M, le=10.0)]
 
 OBJECT_KINDS = ("cylinder", "sphere", "box", "egg", "tree", "pot", "barrel")
 
@@ -38,7 +41,7 @@ class _Object(BaseModel):
     position_m: Vec3 = (0.0, 0.0, 0.0)
     quat_wxyz: Quat = (1.0, 0.0, 0.0, 0.0)
     fixed: bool = Field(False, description="welded to the world instead of free")
-    mass_kg: float | None = Field(None, gt=0, le=MAX_OBJECT_MASS_KG,
+    mass_kg: float | None = Field(None, ge=1e-6, le=MAX_OBJECT_MASS_KG,
                                   description="default: from the volume at 500 kg/m³")
     friction: float = Field(0.8, ge=0, le=5)
     rgba: tuple[float, float, float, float] = (0.85, 0.55, 0.2, 1.0)

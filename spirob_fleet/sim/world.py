@@ -148,9 +148,17 @@ class World:
         name = obj.name or self._free_name(obj.kind)
         if name in self._objects:
             raise SceneError(f"an object named {name!r} is already in the scene", hint="give another name")
-        add_object(self.spec, scaled(obj, self.scale), name, contact_solref(self.substeps),
-                   contact_solimp(self.scale))
-        self._recompile()
+        try:
+            add_object(self.spec, scaled(obj, self.scale), name, contact_solref(self.substeps),
+                       contact_solimp(self.scale))
+            self._recompile()
+        except (ValueError, ArithmeticError) as exc:  # leave the scene as it was, not half-built
+            body = self.spec.body(name)
+            if body is not None:
+                self.spec.delete(body)
+                self._recompile()
+            raise SceneError(f"object {name!r} ({obj.kind}) cannot be built: {exc}",
+                             hint="check its sizes and pose") from None
         geoms = frozenset(g for g in range(self.model.ngeom)
                           if int(self.model.geom_bodyid[g]) == self.model.body(name).id)
         hit = self._overlap(geoms)

@@ -197,12 +197,17 @@ def test_nan_and_infinite_objects_are_refused_and_an_unstable_sim_is_recovered_b
         {"kind": "sphere", "diameter_m": 0.04, "position_m": [0.3, 0.3, 0.02], "mass_kg": float("inf")},
         {"kind": "sphere", "diameter_m": 0.04, "position_m": [1e300, 0.3, 0.02]},
         {"kind": "sphere", "diameter_m": 0.04, "position_m": [0.3, 0.3, 0.02], "quat_wxyz": [0, 0, 0, 0]},
+        {"kind": "sphere", "diameter_m": 1e-320, "position_m": [0.3, 0.3, 0.02]},  # (found by fuzzing)
     ]
     lease = raw_lease(raw, key)
     for spec in bad_specs:
         ok, reply, _ = send_raw(raw, key, _j({"op": "add_object", "spec": spec, "lease": lease}))
         assert not ok and reply["code"] in COMMAND_ERRORS, spec
     assert agent.backend.world.object_names() == []  # none reached MuJoCo
+    ok, reply, _ = send_raw(raw, key, _j({"op": "add_object", "lease": lease, "spec": {
+        "kind": "sphere", "diameter_m": 0.04, "position_m": [0.4, 0.4, 0.02], "fixed": True}}))
+    assert ok and reply["result"]["name"] == "sphere0"  # the scene still takes a good one
+    assert send_raw(raw, key, _j({"op": "remove_object", "lease": lease, "name": "sphere0"}))[0]
     assert agent.backend.lifecycle is Lifecycle.CONFIGURED
     assert send_raw(raw, key, _j({"op": "release", "lease": lease}))[0]
     # a blow-up the checks cannot foresee (here: the state itself made NaN) faults the device ...

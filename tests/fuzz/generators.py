@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import random
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -115,12 +115,12 @@ def _raw_breaks(rng: random.Random, op: str) -> bytes:
     return b'{"op": "' + op.encode() + b'", "setpoint": NaN, "x": Infinity, "y": -Infinity}'
 
 
-def payloads(op: str, count: int, seed: int, lease: str | None) -> Iterator[bytes]:
+def payloads(op: str, count: int, seed: int, lease: Callable[[], str | None]) -> Iterator[bytes]:
     """`count` payloads for `op`: about 1 in 5 valid, the rest broken (3 in 4 of those as JSON values,
-    1 in 4 as text)."""
+    1 in 4 as text); 9 in 10 carry the lease token `lease()` gives at the time."""
     rng = random.Random(f"{seed}:{op}")
     for _ in range(count):
-        req = _valid(op, rng, lease if rng.random() < 0.9 else None)
+        req = _valid(op, rng, lease() if rng.random() < 0.9 else None)
         roll = rng.random()
         if roll < 0.2:
             yield json.dumps(req).encode()

@@ -98,10 +98,15 @@ def _query(raw: Any, key: str, payload: bytes) -> tuple[list[Any], float]:
     return replies, time.perf_counter() - t0
 
 
-def _take_lease(raw: Any, key: str) -> str | None:
-    replies, _ = _query(raw, key, json.dumps({"op": "drive", "holder": "fuzzer", "lease_s": 60.0}).encode())
-    ok = [r.ok for r in replies if r.ok is not None]
-    return json.loads(ok[0].payload.to_bytes())["result"]["lease"] if ok else None
+def _take_lease(raw: Any, key: str, token: str | None = None) -> str | None:
+    """Renew the fuzzer's lease (or take a new one when it lapsed or was released)."""
+    for lease in ([token] if token else []) + [None]:
+        request = {"op": "drive", "holder": "fuzzer", "lease_s": 60.0, **({"lease": lease} if lease else {})}
+        replies, _ = _query(raw, key, json.dumps(request).encode())
+        ok = [r.ok for r in replies if r.ok is not None]
+        if ok:
+            return json.loads(ok[0].payload.to_bytes())["result"]["lease"]
+    return None
 
 
 def fuzz_ops(raw: Any, agents: dict[str, DeviceAgent], per_op: int, seed: int,
@@ -117,13 +122,14 @@ def fuzz_ops(raw: Any, agents: dict[str, DeviceAgent], per_op: int, seed: int,
             device = "rigid_arm" if op == "move" else "planar_arm"
             key = keys.cmd(device)
             outcome = out[op] = OpOutcome()
-            for payload in payloads(op, per_op, seed, leases[device]):
+            for payload in payloads(op, per_op, seed, lambda d=device: leases[d]):
                 replies, elapsed = _query(raw, key, payload)
                 outcome.sent += 1
                 outcome.latencies_s.append(elapsed)
                 _classify(outcome, replies, payload, device)
-                if op == "release" or b"leased" in b"".join(_payload(r) for r in replies):
-                    leases[device] = _take_lease(raw, key)  # keep driving: most payloads need the lease
+                if op in ("release", "drive") or b'"leased"' in b"".join(_payload(r) for r in replies):
+                    # keep driving (most payloads need the lease): renew it, or take it again
+                    leases[device] = _take_lease(raw, key, leases[device])
     finally:
         logging.getLogger("spirob_fleet").removeHandler(catcher)
     if catcher.records:

@@ -16,7 +16,7 @@ import pytest
 from spirob_fleet.backends import create_backend
 from spirob_fleet.cable.models import Lifecycle
 from spirob_fleet.device_config import load_device_file
-from spirob_fleet.errors import ConfigError, DeviceTimeout, LeaseHeld
+from spirob_fleet.errors import ConfigError, DeviceTimeout, LeaseHeld, UnknownDevice
 from spirob_fleet.fleet.agent import DeviceAgent
 from spirob_fleet.fleet.client import FleetClient
 from spirob_fleet.fleet.credentials import OPERATOR_USER, agent_user
@@ -73,6 +73,26 @@ def heard(session: Any, key: str, action: Any, wait_s: float = QUIET_S) -> list[
 
 def answered(session: Any, key: str, payload: dict, timeout_s: float = QUIET_S) -> list[Any]:
     return [r for r in session.get(key, payload=json.dumps(payload).encode(), timeout=timeout_s) if r.ok]
+
+
+def assert_no_ghost(impostor: Any, operator: FleetClient) -> None:
+    """A liveliness token `impostor` declares for a device 'ghost' is seen by no operator."""
+    token = impostor.liveliness().declare_token(KEYS.alive("ghost"))
+    try:
+        time.sleep(QUIET_S)
+        assert "ghost" not in operator.devices()
+    finally:
+        token.undeclare()
+
+
+def assert_cannot_answer_for(impostor: Any, watcher: Any, device: str) -> None:
+    """A queryable `impostor` declares on `device`'s cmd answers nobody."""
+    q = impostor.declare_queryable(KEYS.cmd(device), lambda query: query.reply(query.key_expr, b"{}"))
+    try:
+        time.sleep(0.2)
+        assert answered(watcher, KEYS.cmd(device), {"op": "info"}) == []
+    finally:
+        q.undeclare()
 
 
 # --- authentication -----------------------------------------------------------------------------------
@@ -163,18 +183,8 @@ def test_an_operator_cannot_impersonate_a_device(secure, operator):
     impostor, watcher = fleet.session(OPERATOR_USER), fleet.session(OPERATOR_USER)
     fake = heard(watcher, KEYS.state("rigid_arm"), lambda: impostor.put(KEYS.state("rigid_arm"), b"{}"))
     assert fake == []
-    token = impostor.liveliness().declare_token(KEYS.alive("ghost"))
-    try:
-        time.sleep(QUIET_S)
-        assert "ghost" not in operator.devices()
-    finally:
-        token.undeclare()
-    q = impostor.declare_queryable(KEYS.cmd("rigid_arm"), lambda query: query.reply(query.key_expr, b"{}"))
-    try:
-        time.sleep(0.2)
-        assert answered(watcher, KEYS.cmd("rigid_arm"), {"op": "info"}) == []
-    finally:
-        q.undeclare()
+    assert_no_ghost(impostor, operator)
+    assert_cannot_answer_for(impostor, watcher, "rigid_arm")
 
 
 # --- what an agent may do --------------------------------------------------------------------------------
@@ -190,12 +200,7 @@ def test_an_agent_publishes_its_own_keys_only(secure, operator):
     for key in [KEYS.state("rigid_arm"), KEYS.event("rigid_arm"), KEYS.pose("rigid_arm"),
                 KEYS.state("ghost"), f"{KEYS.prefix}/anything"]:
         assert heard(watcher, key, lambda k=key: attacker.put(k, b'{"fault": "SPOOFED"}')) == [], key
-    token = attacker.liveliness().declare_token(KEYS.alive("ghost"))
-    try:
-        time.sleep(QUIET_S)
-        assert "ghost" not in operator.devices()
-    finally:
-        token.undeclare()
+    assert_no_ghost(attacker, operator)
 
 
 def test_an_agent_cannot_command_estop_or_answer_for_another(secure, operator):
@@ -205,7 +210,7 @@ def test_an_agent_cannot_command_estop_or_answer_for_another(secure, operator):
     assert answered(attacker, KEYS.cmd("planar_arm"), {"op": "info"}) == []
     client = FleetClient(attacker, keys=KEYS)
     try:
-        with pytest.raises((DeviceTimeout, Exception)):
+        with pytest.raises((DeviceTimeout, UnknownDevice)):  # it does not even see the device
             client.command("planar_arm", "info", timeout_s=0.5)
     finally:
         client.close()
@@ -214,13 +219,7 @@ def test_an_agent_cannot_command_estop_or_answer_for_another(secure, operator):
     time.sleep(QUIET_S)
     assert agent.estop_reason is None and operator.state("planar_arm").fault is None
     # no answering another device's commands
-    q = attacker.declare_queryable(KEYS.cmd("rigid_arm"), lambda query: query.reply(query.key_expr, b"{}"))
-    watcher = fleet.session(OPERATOR_USER)
-    try:
-        time.sleep(0.2)
-        assert answered(watcher, KEYS.cmd("rigid_arm"), {"op": "info"}) == []
-    finally:
-        q.undeclare()
+    assert_cannot_answer_for(attacker, fleet.session(OPERATOR_USER), "rigid_arm")
 
 
 def test_an_agent_hears_the_estop_but_not_other_devices(secure, operator):
