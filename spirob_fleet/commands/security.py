@@ -87,8 +87,33 @@ def _cmd_acl(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_certs(args: argparse.Namespace) -> int:
+    from spirob_fleet.fleet.certs import make_ca, make_host_cert
+    from spirob_fleet.fleet.credentials import fleet_dir
+
+    folder = Path(args.dir) if args.dir else fleet_dir(args.fleet, args.config_dir) / "tls"
+    if args.certs_command == "ca":
+        print(f"fleet CA: {make_ca(folder, args.fleet)} (its key stays here; copy ca.pem to every host)")
+    else:
+        cert, key = make_host_cert(folder, args.name, args.host)
+        print(f"{args.name}: {cert} and {key} (copy them, with ca.pem, to that host only)")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add `acl` to the CLI."""
+    """Add `acl` and `certs` to the CLI."""
+    p = sub.add_parser("certs", help="make the fleet's TLS CA and per-host certificates (mutual TLS)")
+    p.add_argument("--fleet", default="default")
+    p.add_argument("--config-dir", metavar="DIR", help="folder of the fleets' credentials")
+    p.add_argument("--dir", help="where the certificates go (default: <fleet folder>/tls)")
+    csub = p.add_subparsers(dest="certs_command", metavar="ACTION", required=True)
+    csub.add_parser("ca", help="make the fleet's certificate authority (once)")
+    h = csub.add_parser("host", help="a certificate for one host (router or process), signed by the CA")
+    h.add_argument("name", help="its name (the certificate's CN), e.g. router or planar_arm")
+    h.add_argument("--host", action="append", default=[], required=True,
+                   help="a DNS name or IP address it is reached at (repeatable)")
+    p.set_defaults(func=_cmd_certs)
+
     p = sub.add_parser("acl", help="write the Zenoh ACL generated from the device files (for zenohd)")
     p.add_argument("--devices", default="devices", help="folder of device files")
     p.add_argument("--fleet", default="default")

@@ -35,6 +35,17 @@ class ZenohMode(StrEnum):
     ROUTER = "router"
 
 
+class TlsFiles(BaseModel):
+    """This process's side of mutual TLS: the fleet's CA and its own certificate and key
+    (fleet/certs.py makes them); used on `tls/…` endpoints, both for listening and connecting."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    root_ca: str
+    certificate: str
+    private_key: str
+
+
 class FleetNetwork(BaseModel):
     """The Zenoh side of a fleet: fleet name, role, endpoints, scouting."""
 
@@ -52,6 +63,7 @@ class FleetNetwork(BaseModel):
         None, description="router: the usrpwd dictionary (user:password lines) every session must match"
     )
     acl_file: str | None = Field(None, description="router: the access_control block to apply (JSON5)")
+    tls: TlsFiles | None = Field(None, description="mutual TLS on tls/ endpoints (fleet/certs.py)")
     extra_json5: dict[str, Any] = Field(
         default_factory=dict,
         description="extra zenoh config entries by path, e.g. {'transport/auth/usrpwd/user': 'x'}",
@@ -80,6 +92,16 @@ class FleetNetwork(BaseModel):
             conf.insert_json5("transport/auth/usrpwd/password", json.dumps(password))
         if self.users_file is not None:
             conf.insert_json5("transport/auth/usrpwd/dictionary_file", json.dumps(self.users_file))
+        if self.tls is not None:
+            for path in (self.tls.root_ca, self.tls.certificate, self.tls.private_key):
+                if not Path(path).is_file():
+                    raise ConfigError(f"TLS file {path} not found", hint="make it with `spirob-fleet certs`")
+            t = self.tls
+            conf.insert_json5("transport/link/tls", json.dumps({
+                "root_ca_certificate": t.root_ca, "enable_mtls": True,
+                "listen_certificate": t.certificate, "listen_private_key": t.private_key,
+                "connect_certificate": t.certificate, "connect_private_key": t.private_key,
+            }))
         if self.acl_file is not None:
             try:
                 conf.insert_json5("access_control", Path(self.acl_file).read_text())
