@@ -326,8 +326,9 @@ class OpHandler:
     def _add_object(self, req: rq.AddObjectRequest, events: list[Event]) -> dict:
         from spirob_fleet.sim.objects import parse_object
 
+        method = self._scene_method("add_object")  # first: a hardware agent never imports MuJoCo
         parse_object(req.spec)  # refused here (finite, bounded) before MuJoCo sees it
-        return {"name": self._scene_method("add_object")(req.spec)}
+        return {"name": method(req.spec)}
 
     def _remove_object(self, req: rq.RemoveObjectRequest, events: list[Event]) -> dict:
         self._scene_method("remove_object")(req.name)

@@ -231,13 +231,24 @@ def _depth(value: Any, limit: int) -> int:
     return deepest
 
 
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object, refused if it names a key twice (`{"op": "info", "op": "reset"}` would mean
+    one thing to this parser and another to the next)."""
+    data = dict(pairs)
+    if len(data) != len(pairs):
+        seen: set[str] = set()
+        twice = next(k for k, _ in pairs if k in seen or seen.add(k))
+        raise ValueError(f"key {cap_text(twice, 40)!r} given twice")
+    return data
+
+
 def decode_request(raw: bytes) -> dict[str, Any]:
     """The request's JSON object, bounded in size and depth; BadRequest otherwise."""
     if len(raw) > MAX_REQUEST_BYTES:
         raise BadRequest(f"a request is at most {MAX_REQUEST_BYTES} bytes, got {len(raw)}",
                          hint="split it, or send the data another way")
     try:
-        data = json.loads(raw)
+        data = json.loads(raw, object_pairs_hook=_no_duplicates)
     except RecursionError:
         raise BadRequest(f"request nested deeper than {MAX_DEPTH} levels",
                          hint="flatten the request") from None

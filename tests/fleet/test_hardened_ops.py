@@ -107,6 +107,7 @@ MALFORMED = [
     (_j({"op": "cables", "commands": [{"cable": "left", "mode": "relaxed"}] * 65}), "65 cable commands"),
     (_j({"op": "info", "id": "x" * 300}), "a 300-byte id"),
     (_j({"op": "info", "surprise": 1}), "an unknown field"),
+    (b'{"op": "info", "op": "activate"}', "a key given twice (found by fuzzing: the last one won)"),
     (_j({"op": 5}), "an op that is not a string"),
     (_j({"nothing": "here"}), "no op"),
     (_j([1, 2, 3]), "not an object"),
