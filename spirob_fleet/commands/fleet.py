@@ -134,7 +134,9 @@ def _cmd_router(args: argparse.Namespace) -> int:
 
     network = network_from_args(args, mode="router", no_connect=True, user=None)
     update: dict[str, Any] = {} if network.listen else {"listen": (DEFAULT_ROUTER_ENDPOINT,)}
-    if args.insecure or not (network.users_file and network.acl_file):  # a --network file may bring its own
+    if args.insecure:
+        secure_router(args, network.fleet, [], "")  # says so, loudly
+    elif not (network.users_file and network.acl_file):  # a --network file may bring its own
         update.update(secure_router(args, network.fleet, device_list(args.devices), f"{args.devices}/"))
     network = network.model_copy(update=update)
     stop = _stop_on_signals()

@@ -5,12 +5,14 @@ full demo's drone and array missions are minutes of physics; `./scripts/demo` ru
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
 from types import SimpleNamespace
 
 from spirob_fleet.commands.demo import _highlights
+from spirob_fleet.fleet.credentials import CONFIG_DIR_ENV
 from spirob_fleet.mission.record import StepRecord
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -18,10 +20,13 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def test_demo_starts_the_fleet_runs_a_mission_and_says_how_to_look_at_it(tmp_path: Path) -> None:
     runs = tmp_path / "runs"
+    # the demo's fleet is secured (its `up` makes credentials): in a folder of this test's own, so
+    # that no later test's process finds them and offers them to an open test router
+    env = {**os.environ, CONFIG_DIR_ENV: str(tmp_path / "config")}
     proc = subprocess.run(
         [sys.executable, "-m", "spirob_fleet.cli", "demo", "missions/octopus_grasp.yaml",
          "--runs-dir", str(runs)],
-        cwd=ROOT, capture_output=True, text=True, timeout=600,
+        cwd=ROOT, capture_output=True, text=True, timeout=600, env=env,
     )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     out = proc.stdout
@@ -33,6 +38,7 @@ def test_demo_starts_the_fleet_runs_a_mission_and_says_how_to_look_at_it(tmp_pat
     assert result["outcome"] == "success"
     assert f"spirob-fleet logs show {run_dirs[0].name}" in out
     assert any(p.suffix == ".rrd" for p in run_dirs[0].iterdir())  # the agents' and the engine's logs
+    assert (tmp_path / "config" / "default" / "operator.json").stat().st_mode & 0o777 == 0o600
 
 
 def test_summary_leaves_out_a_hold_that_measured_nothing() -> None:
