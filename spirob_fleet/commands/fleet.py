@@ -12,7 +12,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from spirob_fleet.errors import ConfigError
+from spirob_fleet.commands.security import add_security_args, credentials_for, secure_router
+from spirob_fleet.errors import ConfigError, SpirobError
 
 DEFAULT_DEVICES_DIR = "devices"
 
@@ -37,10 +38,18 @@ def _add_network(p: argparse.ArgumentParser, *, listen_default: list[str] | None
     )
     g.add_argument("--network", metavar="YAML", help="a FleetNetwork file (fleet, mode, listen, connect, …)")
     g.add_argument("--multicast-scouting", action="store_true", help="find peers on the LAN by multicast")
+    add_security_args(g)
 
 
-def network_from_args(args: argparse.Namespace, *, mode: str | None = None, no_connect: bool = False) -> Any:
-    """The FleetNetwork the network flags describe (a --network file first, flags on top)."""
+def network_from_args(
+    args: argparse.Namespace,
+    *,
+    mode: str | None = None,
+    no_connect: bool = False,
+    user: str | None = "operator",
+) -> Any:
+    """The FleetNetwork the network flags describe (a --network file first, flags on top), with the
+    credentials of `user` (see commands/security.py; None: a router, which takes users instead)."""
     from spirob_fleet.fleet.network import FleetNetwork
     from spirob_fleet.yamlio import load_yaml_model
 
@@ -58,6 +67,11 @@ def network_from_args(args: argparse.Namespace, *, mode: str | None = None, no_c
         update["listen"] = tuple(args.listen)
     if args.multicast_scouting:
         update["multicast_scouting"] = True
+    fleet = update.get("fleet", net.fleet)
+    if args.insecure:
+        update.update(credentials=None, users_file=None, acl_file=None)
+    if user is not None and (args.insecure or args.credentials or net.credentials is None):
+        update["credentials"] = credentials_for(args, fleet, user)
     try:
         return FleetNetwork.model_validate({**net.model_dump(), **update})
     except ValueError as exc:
@@ -84,10 +98,13 @@ def _load_device(path: str, backend: str | None) -> Any:
 
 # --- agent / router / up ---------------------------------------------------------------------------
 def _cmd_agent(args: argparse.Namespace) -> int:
+    from spirob_fleet.fleet.credentials import agent_user
     from spirob_fleet.fleet.runner import run_agents
 
     configs = [_load_device(f, args.backend) for f in args.device_file]
-    network = network_from_args(args)
+    # each device's agent has its own session and credentials: the ACL lets it speak only for itself
+    networks = [network_from_args(args, user=agent_user(c.name)) for c in configs]
+    network = networks[0]
     stop = _stop_on_signals()
 
     def ready(agent: Any) -> None:
@@ -102,17 +119,25 @@ def _cmd_agent(args: argparse.Namespace) -> int:
     # every agent can record a run into rerun when a mission asks it to ("record" op); the devices
     # of one process share one owner per CAN bus
     run_agents(
-        configs, network, stop, telemetry_hz=args.telemetry_hz, on_ready=ready,
-        recorder_factory=agent_recorder,
+        configs, networks, stop, telemetry_hz=args.telemetry_hz, on_ready=ready,
+        recorder_factory=agent_recorder, runs_dir=args.runs_dir,
     )
     print(f"agent {', '.join(c.name for c in configs)} stopped", flush=True)
     return 0
 
 
 def _cmd_router(args: argparse.Namespace) -> int:
+    from spirob_fleet.commands.security import device_list
+    from spirob_fleet.fleet.network import DEFAULT_ROUTER_ENDPOINT
     from spirob_fleet.fleet.runner import run_router
 
-    network = network_from_args(args, mode="router", no_connect=True)
+    network = network_from_args(args, mode="router", no_connect=True, user=None)
+    update: dict[str, Any] = {} if network.listen else {"listen": (DEFAULT_ROUTER_ENDPOINT,)}
+    if args.insecure:
+        secure_router(args, network.fleet, [], "")  # says so, loudly
+    elif not (network.users_file and network.acl_file):  # a --network file may bring its own
+        update.update(secure_router(args, network.fleet, device_list(args.devices), f"{args.devices}/"))
+    network = network.model_copy(update=update)
     stop = _stop_on_signals()
     run_router(
         network,
@@ -138,7 +163,10 @@ def _cmd_up(args: argparse.Namespace) -> int:
     configs = [(f, load_device_file(f)) for f in files]
     configs = [(f, c) for f, c in configs if c.name not in skip]
     groups = _bus_groups(configs, args.backend)
-    router_net = FleetNetwork(fleet=args.fleet, mode=ZenohMode.ROUTER, listen=tuple(args.listen), connect=())
+    secured = secure_router(args, args.fleet, [(c.name, c.mount) for _, c in configs],
+                            f"{args.devices if not args.only else ', '.join(args.only)}")
+    router_net = FleetNetwork(fleet=args.fleet, mode=ZenohMode.ROUTER, listen=tuple(args.listen), connect=(),
+                              **secured)
     stop = _stop_on_signals()
     router = open_session(router_net)
     children: list[tuple[str, subprocess.Popen]] = []
@@ -197,14 +225,22 @@ def _bus_groups(configs: list[tuple[Path, Any]], backend: str | None) -> list[li
 
 
 def _processes_for(group: list[tuple[Path, Any]], args: argparse.Namespace, endpoints: list[str]) -> list:
-    """(label, argv) of the processes that serve one group of device files in `up`."""
+    """(label, argv) of the processes that serve one group of device files in `up`, with credentials."""
     from spirob_fleet.device_config import DeviceKind
+    from spirob_fleet.fleet.credentials import agent_user, config_dir, user_file
 
     path, config = group[0]
     cli = [sys.executable, "-m", "spirob_fleet.cli"]
+    if args.insecure:
+        auth = ["--insecure"]
+    elif len(group) == 1:
+        auth = ["--credentials", str(user_file(args.fleet, agent_user(config.name), args.config_dir))]
+    else:  # one process, several agents: each takes its own device's file from the fleet's folder
+        auth = ["--config-dir", str(config_dir(args.config_dir))]
     if config.kind is DeviceKind.DRONE:
         # the drone area's own processes: the built-in vehicle (backend sim) and the MAVLink → Zenoh bridge
-        zenoh_args = ["--fleet", args.fleet, *(x for e in endpoints for x in ("--zenoh-connect", e))]
+        zenoh_args = ["--fleet", args.fleet, "--zenoh-mode", "client", *auth,
+                      *(x for e in endpoints for x in ("--zenoh-connect", e))]
         out = []
         if config.backend == "sim":
             out.append(
@@ -214,6 +250,7 @@ def _processes_for(group: list[tuple[Path, Any]], args: argparse.Namespace, endp
         return out
     files = [str(p) for p, _ in group]
     cmd = [*cli, "agent", *files, "--fleet", args.fleet, *(x for e in endpoints for x in ("--connect", e))]
+    cmd += ["--runs-dir", str(args.runs_dir), *auth]
     if args.backend and config.kind is DeviceKind.CABLE_GROUP:
         cmd += ["--backend", args.backend]
     return [(" + ".join(c.name for _, c in group), cmd)]
@@ -247,6 +284,10 @@ def status_rows(client: Any, since: dict[str, tuple[int, float]] | None = None) 
         sample = client.latest.get(name)
         stats = client.stats.get(name)
         row: dict[str, Any] = {"device": name, "lifecycle": "?", "modes": "", "tensions_n": "", "fault": ""}
+        try:  # who drives it (its lease, fleet/lease.py); a silent device shows "?"
+            row["holder"] = client.holder_of(name, timeout_s=0.5) or ""
+        except SpirobError:
+            row["holder"] = "?"
         if sample is not None:
             st = sample.state
             row["lifecycle"] = st.lifecycle.value
@@ -271,7 +312,7 @@ def status_rows(client: Any, since: dict[str, tuple[int, float]] | None = None) 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
     """A plain text table of status rows."""
-    cols = ["device", "lifecycle", "modes", "tensions_n", "lengths_m", "rate_hz", "age_ms", "fault"]
+    cols = ["device", "lifecycle", "holder", "modes", "tensions_n", "lengths_m", "rate_hz", "age_ms", "fault"]
     if not rows:
         return "no devices alive"
     text = [[str(r.get(c, "") if r.get(c) is not None else "") for c in cols] for r in rows]
@@ -364,6 +405,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="devices/<name>.yaml (several: one process, one owner per CAN bus they share)")
     p.add_argument("--backend", help="override the file's backend (e.g. ideal, sim, dji_can)")
     p.add_argument("--telemetry-hz", type=float, default=None, help="override the file's telemetry rate")
+    p.add_argument("--runs-dir", default="runs", help="the one folder the `record` op may write runs under")
     _add_network(p)
     p.set_defaults(func=_cmd_agent)
 
@@ -373,6 +415,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--skip", nargs="+", metavar="DEVICE", help="device names to leave out")
     p.add_argument("--backend", help="backend for every cable group (pose mounts keep theirs)")
     p.add_argument("--fleet", default="default")
+    p.add_argument("--runs-dir", default="runs", help="the folder the agents may record runs under")
+    p.add_argument("--config-dir", metavar="DIR", help="folder of the fleets' credentials")
+    p.add_argument("--insecure", action="store_true",
+                   help="no authentication or access control (a lab bench only: it says so loudly)")
     p.add_argument(
         "--listen",
         action="append",
@@ -428,8 +474,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_cmd)
 
     p = sub.add_parser("router", help="run an embedded Zenoh router (fleets across hosts)")
+    p.add_argument("--devices", default=DEFAULT_DEVICES_DIR, help="device files the ACL is generated from")
     _add_network(p, listen_default=None)
-    p.set_defaults(func=lambda a: _cmd_router(_default_listen(a)))
+    p.set_defaults(func=_cmd_router)
 
 
 def _default_listen(args: argparse.Namespace) -> argparse.Namespace:

@@ -73,6 +73,12 @@ class CableLoop:
         self._last_mode = CableMode.RELAXED
         self.last_force_n = 0.0
 
+    def reset(self) -> None:
+        """Back to rest: relaxed, no integral, no last output (after a fault, when the state is gone)."""
+        self._integral_n = 0.0
+        self._last_mode = CableMode.RELAXED
+        self.last_force_n = 0.0
+
     @property
     def max_pull_n(self) -> float:
         """The loop never pulls harder than this: the cable's max tension or the driver's limit."""

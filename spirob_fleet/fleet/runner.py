@@ -18,14 +18,16 @@ log = logging.getLogger(__name__)
 
 def run_agents(
     configs: list[DeviceConfig],
-    network: FleetNetwork,
+    networks: list[FleetNetwork],
     stop: threading.Event,
     *,
     recorder_factory: RecorderFactory | None = None,
     telemetry_hz: float | None = None,
     on_ready: Callable[[DeviceAgent], None] | None = None,
+    runs_dir: str | None = None,
 ) -> None:
-    """Serve several devices from this process, one agent each, until `stop` is set.
+    """Serve several devices from this process, one agent each (on its own network: its session and
+    credentials), until `stop` is set.
 
     Their dji_can devices share one owner per CAN bus (spirob_fleet.backends.can_bus), so devices
     whose motors share a command frame merge their currents instead of overwriting each other's.
@@ -36,16 +38,16 @@ def run_agents(
     threads = []
     errors: list[BaseException] = []
 
-    def serve(config: DeviceConfig) -> None:
+    def serve(config: DeviceConfig, network: FleetNetwork) -> None:
         try:
             run_agent(config, network, stop, recorder_factory=recorder_factory, telemetry_hz=telemetry_hz,
-                      on_ready=on_ready, buses=buses)
+                      on_ready=on_ready, buses=buses, runs_dir=runs_dir)
         except BaseException as exc:
             errors.append(exc)
             stop.set()
 
-    for config in configs:
-        thread = threading.Thread(target=serve, args=(config,), name=f"agent:{config.name}")
+    for config, network in zip(configs, networks, strict=True):
+        thread = threading.Thread(target=serve, args=(config, network), name=f"agent:{config.name}")
         thread.start()
         threads.append(thread)
     for thread in threads:
@@ -63,6 +65,7 @@ def run_agent(
     telemetry_hz: float | None = None,
     on_ready: Callable[[DeviceAgent], None] | None = None,
     buses: Any = None,
+    runs_dir: str | None = None,
 ) -> None:
     """Build the backend, open a session, serve the device until `stop` is set; always cleans up."""
     backend = create_backend(config, buses=buses)
@@ -79,6 +82,7 @@ def run_agent(
             keys=FleetKeys(network.fleet),
             recorder_factory=recorder_factory,
             telemetry_hz=telemetry_hz,
+            runs_dir=runs_dir,
         )
         with agent:
             if on_ready is not None:

@@ -91,6 +91,12 @@ class MotorBank:
         self.mode[index] = mode
         self.setpoint[index] = float(setpoint)
 
+    def rest(self, index: int) -> None:
+        """Motor `index` relaxed and at rest, its loop reset (after a blow-up its state may be NaN)."""
+        self.set_command(index, CableMode.RELAXED, 0.0)
+        self.angle[index] = self.speed[index] = self.current[index] = 0.0
+        self.loops[index].reset()
+
     def tick(self, i: int, dt_s: float) -> float:
         """Run motor i's loop and driver for one tick; returns its net output torque (N·m, own sense)."""
         m_per_rad, m_s_per_rad_s, a_per_n, loop_step, w_max, i_max, kt, friction = self._const[i]

@@ -174,11 +174,12 @@ def live_fleet(tmp_path: Path, tcp_port: int, udp_port: int) -> Iterator[tuple[s
         return procs[-1]
 
     try:
-        router = start("router", "router", "--listen", endpoint)
+        # an open lab bench (the secured fleet is proved in tests/security and tests/fleet/test_cli.py)
+        router = start("router", "router", "--listen", endpoint, "--insecure")
         wait_for(tcp_listening(endpoint), f"the router on {endpoint}", proc=router,
                  log_path=logs / "router.log")
-        start("agent", "agent", str(devices / "drone_arm.yaml"), "--connect", endpoint)
-        drone_args = ("--device", str(devices / "drone.yaml"), "--zenoh-connect", endpoint)
+        start("agent", "agent", str(devices / "drone_arm.yaml"), "--connect", endpoint, "--insecure")
+        drone_args = ("--device", str(devices / "drone.yaml"), "--zenoh-connect", endpoint, "--insecure")
         start("vehicle", "drone", "sim", *drone_args)
         start("bridge", "drone", "bridge", *drone_args)
         yield endpoint, devices
