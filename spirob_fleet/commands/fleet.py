@@ -98,10 +98,16 @@ def _cmd_agent(args: argparse.Namespace) -> int:
 
     from spirob_fleet.recording.recorder import agent_recorder
 
-    # every agent can record a run into rerun when a mission asks it to ("record" op)
-    run_agent(
-        config, network, stop, telemetry_hz=args.telemetry_hz, on_ready=ready, recorder_factory=agent_recorder
-    )
+    # every agent can record a run into rerun when a mission asks it to ("record" op); with
+    # --runs-dir it records on this host's disk, and `logs serve` + `logs pull` gather the run
+    factory = agent_recorder
+    if args.runs_dir is not None:
+        from spirob_fleet.recording.ship import local_run_dir
+
+        def factory(run_dir: str, recording_id: str, info: Any) -> Any:
+            return agent_recorder(local_run_dir(args.runs_dir, run_dir), recording_id, info)
+
+    run_agent(config, network, stop, telemetry_hz=args.telemetry_hz, on_ready=ready, recorder_factory=factory)
     print(f"agent {config.name} stopped", flush=True)
     return 0
 
@@ -309,6 +315,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("device_file", help="devices/<name>.yaml")
     p.add_argument("--backend", help="override the file's backend (e.g. ideal, sim, dji_can)")
     p.add_argument("--telemetry-hz", type=float, default=None, help="override the file's telemetry rate")
+    p.add_argument(
+        "--runs-dir",
+        type=Path,
+        default=None,
+        help="record missions' runs on this host, into DIR/<run_id>/ (served by `logs serve`, "
+        "gathered by `logs pull`), instead of the mission's path",
+    )
     _add_network(p)
     p.set_defaults(func=_cmd_agent)
 

@@ -55,6 +55,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--print-only", action="store_true", help="only print how to open it")
     p.set_defaults(func=_view)
 
+    from spirob_fleet.commands.fleet import _add_network
+
+    p = lsub.add_parser("serve", help="serve this host's run files to `logs pull` (one per host)")
+    _runs_dir(p)
+    p.add_argument("--host", required=True, help="this host's name in the fleet (lowercase, e.g. arm_host)")
+    _add_network(p)
+    p.set_defaults(func=_serve)
+
+    p = lsub.add_parser("pull", help="gather every host's files of a run into its folder here")
+    _runs_dir(p)
+    p.add_argument("run", help="run id, unique prefix of one, or 'latest'")
+    p.add_argument("--timeout-s", type=float, default=3.0, help="wait this long for each host's answer")
+    p.add_argument("--json", action="store_true", help="print what was fetched as JSON")
+    _add_network(p)
+    p.set_defaults(func=_pull)
+
     p = lsub.add_parser("stats", help="success rates per mission and per device over time, with an SVG plot")
     _runs_dir(p)
     p.add_argument("--bucket", choices=("hour", "day", "week"), default="day")
@@ -127,3 +143,59 @@ def _stats(args: argparse.Namespace) -> int:
     plot.write_text(render_svg(stats))
     print(f"plot: {plot}")
     return 0
+
+
+def _serve(args: argparse.Namespace) -> int:
+    from spirob_fleet.commands.fleet import _stop_on_signals, network_from_args
+    from spirob_fleet.fleet.keys import FleetKeys
+    from spirob_fleet.fleet.network import open_session
+    from spirob_fleet.recording.ship import LogServer
+
+    network = network_from_args(args)
+    keys = FleetKeys(network.fleet)
+    try:
+        keys.logs(args.host)
+    except ValueError as exc:
+        from spirob_fleet.errors import ConfigError
+
+        raise ConfigError(f"--host: {exc}", hint="e.g. --host arm_host") from None
+    stop = _stop_on_signals()
+    session = open_session(network)
+    try:
+        server = LogServer(session, keys, args.host, args.runs_dir)
+        print(f"serving runs of host {args.host} from {args.runs_dir}", flush=True)
+        stop.wait()
+        server.close()
+    finally:
+        session.close()
+    return 0
+
+
+def _pull(args: argparse.Namespace) -> int:
+    from spirob_fleet.commands.fleet import network_from_args
+    from spirob_fleet.fleet.client import FleetClient
+    from spirob_fleet.fleet.keys import FleetKeys
+    from spirob_fleet.fleet.network import open_session
+    from spirob_fleet.recording.runs import find_run
+    from spirob_fleet.recording.ship import close_recordings, pull_run
+
+    run_dir = find_run(args.runs_dir, args.run)
+    network = network_from_args(args)
+    session = open_session(network)
+    try:
+        with FleetClient(session, keys=FleetKeys(network.fleet)) as client:
+            close_recordings(client, run_dir)
+        report = pull_run(session, FleetKeys(network.fleet), run_dir, timeout_s=args.timeout_s)
+    finally:
+        session.close()
+    if args.json:
+        print(json.dumps(report.__dict__))
+    else:
+        for host, names in sorted(report.fetched.items()):
+            print(f"{host}: fetched {', '.join(names)}")
+        print(f"{run_dir.name}: {sum(map(len, report.fetched.values()))} file(s) fetched "
+              f"({report.bytes / 1e6:.2f} MB), {len(report.complete)} already here, "
+              f"hosts answering: {', '.join(sorted(report.hosts)) or 'none'}")
+        for what, why in report.failed.items():
+            print(f"not fetched: {what}: {why}", file=sys.stderr)
+    return 1 if report.failed else 0

@@ -7,6 +7,7 @@
     spirob/<fleet>/<device>/pose    pose of a mount (drone, rigid arm) for the devices it carries
     spirob/<fleet>/estop            fleet-wide emergency stop
     spirob/<fleet>/mission/control  the running mission: pause, resume, abort, status
+    spirob/<fleet>/logs/<host>/**   a host's recorded run files (`logs serve`, fetched by `logs pull`)
 """
 
 from __future__ import annotations
@@ -65,6 +66,14 @@ class FleetKeys:
     def mission_control(self) -> str:
         """Queryable of the running mission engine: pause, resume, abort, status."""
         return f"{self.prefix}/mission/control"
+
+    def logs(self, host: str, leaf: str = "**") -> str:
+        """Queryable of one host's run files (`logs serve`): `…/logs/<host>/list` and `…/chunk`."""
+        return f"{self.prefix}/logs/{_check(host, 'host name')}/{leaf}"
+
+    def all_logs(self, leaf: str) -> str:
+        """Every host's `leaf` under …/logs (what `logs pull` asks)."""
+        return f"{self.prefix}/logs/*/{leaf}"
 
     def all(self, leaf: str) -> str:
         """Wildcard over every device's `leaf`, e.g. all('alive')."""

@@ -272,6 +272,9 @@ class OpHandler:
 
     def _record_stop(self, req: dict, events: list[Event]) -> dict:
         agent = self.agent
+        only = req.get("recording_id")  # `logs pull` closes a run's recording, never a newer one
+        if only is not None and getattr(agent.recorder, "recording_id", None) != only:
+            return {"was_recording": False}
         recorder, agent.recorder = agent.recorder, None
         if recorder is not None:
             recorder.close()

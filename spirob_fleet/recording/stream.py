@@ -33,6 +33,7 @@ class ProcessRecorder:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.path = self.run_dir / f"{process}.rrd"
         self.process = process
+        self.recording_id = recording_id
         self.stream = rr.RecordingStream(application_id, recording_id=recording_id)
         self.stream.save(self.path)
         self._lock = threading.Lock()
