@@ -36,6 +36,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="device calibrations (default $SPIROB_CALIBRATION_DIR or ./calibration)",
     )
     run.add_argument("--quiet", action="store_true", help="no progress lines")
+    run.add_argument(
+        "--no-pull",
+        action="store_true",
+        help="do not gather the other hosts' recordings of the run at its end (`logs pull` does it later)",
+    )
     _add_network(run)
     run.set_defaults(func=_run)
 
@@ -105,32 +110,58 @@ def _run(args: argparse.Namespace) -> int:
         return _run_local(args, spec, observers)
     from spirob_fleet.commands.fleet import network_from_args
     from spirob_fleet.fleet.client import FleetClient
+    from spirob_fleet.fleet.keys import FleetKeys
+    from spirob_fleet.fleet.network import open_session
+
+    network = network_from_args(args)
+    if network.fleet != spec.fleet and args.fleet == "default":
+        network = network.model_copy(update={"fleet": spec.fleet})
+    session = open_session(network)
+    try:
+        with FleetClient(session, keys=FleetKeys(network.fleet)) as client:
+            result = _run_live(args, spec, client, observers)
+        if result is not None and not args.no_pull and result.result_file is not None:
+            _gather(session, FleetKeys(network.fleet), result.result_file.parent)
+    finally:
+        session.close()
+    return 0 if result is None else _report(result)
+
+
+def _gather(session, keys, run_dir: Path) -> None:
+    """Fetch the other hosts' recordings of the run (`logs pull`); say what is still out there."""
+    from spirob_fleet.recording.ship import pull_run
+
+    report = pull_run(session, keys, run_dir)
+    fetched = sum(len(names) for names in report.fetched.values())
+    if fetched:
+        print(f"logs: {fetched} file(s) gathered from {', '.join(sorted(report.fetched))}")
+    for what, why in report.failed.items():
+        print(f"logs: not gathered yet: {what} ({why}); later: spirob-fleet logs pull {run_dir.name}")
+
+
+def _run_live(args: argparse.Namespace, spec, client, observers):
+    """The mission on the live fleet (None after a dry run)."""
     from spirob_fleet.mission.calibration import CalibrationStore
     from spirob_fleet.mission.engine import MissionEngine
     from spirob_fleet.mission.live import run_mission_live
     from spirob_fleet.mission.port import LiveFleet
 
-    network = network_from_args(args)
-    if network.fleet != spec.fleet and args.fleet == "default":
-        network = network.model_copy(update={"fleet": spec.fleet})
-    with FleetClient.connect(network) as client:
-        if args.dry_run:
-            engine = MissionEngine(spec, LiveFleet(client), preflight_timeout_s=args.preflight_timeout_s)
-            engine.ctx.drones = dict.fromkeys(_drone_names(args.devices, spec))
-            engine.preflight()
-            print(f"{args.file}: dry run ok — devices alive: {', '.join(spec.devices())}; nothing moved")
-            return 0
-        result = run_mission_live(
-            spec,
-            client,
-            runs_dir=args.runs_dir,
-            devices_dir=args.devices,
-            observers=observers,
-            preflight_timeout_s=args.preflight_timeout_s,
-            source=str(args.file),
-            calibration=CalibrationStore(args.calibration_dir),
-        )
-    return _report(result)
+    if args.dry_run:
+        engine = MissionEngine(spec, LiveFleet(client), preflight_timeout_s=args.preflight_timeout_s)
+        engine.ctx.drones = dict.fromkeys(_drone_names(args.devices, spec))
+        engine.preflight()
+        print(f"{args.file}: dry run ok — devices alive: {', '.join(spec.devices())}; nothing moved")
+        return None
+    return run_mission_live(
+        spec,
+        client,
+        runs_dir=args.runs_dir,
+        devices_dir=args.devices,
+        observers=observers,
+        preflight_timeout_s=args.preflight_timeout_s,
+        source=str(args.file),
+        calibration=CalibrationStore(args.calibration_dir),
+    )
 
 
 def _drone_names(devices_dir: Path, spec) -> list[str]:

@@ -29,7 +29,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tests.readiness import NotReady, log_contains, wait_for
+from tests.readiness import NotReady, wait_for
 
 ROOT = Path(__file__).resolve().parents[2]
 DEVICES = ROOT / "devices"
@@ -107,6 +107,16 @@ class Proc:
     label: str
     popen: subprocess.Popen
     log: Path
+    log_offset: int = 0
+    """Where this process's output starts in its log (a restarted process appends to the same file)."""
+
+    def output(self) -> str:
+        """What this process has printed so far."""
+        if not self.log.exists():
+            return ""
+        with open(self.log, "rb") as f:
+            f.seek(self.log_offset)
+            return f.read().decode(errors="replace")
 
     def alive(self) -> bool:
         return self.popen.poll() is None
@@ -205,15 +215,16 @@ class Bed:
         _ip("-n", self.ns("lan"), "link", "set", self.veth(host, "s"), "up")
 
     # --- processes ---------------------------------------------------------------------------------
-    def spawn(self, host: str, label: str, *cli: str) -> Proc:
-        """Run `spirob-fleet CLI…` on `host` (its own folder as working directory), logging to a file."""
+    def spawn(self, host: str, label: str, *cli: str, module: str = "spirob_fleet.cli") -> Proc:
+        """Run `spirob-fleet CLI…` (or another module) on `host`, in its own folder, logging to a file."""
         log = self.dir(host) / f"{label}.log"
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONPATH": str(ROOT)}
-        argv = ["ip", "netns", "exec", self.ns(host), sys.executable, "-m", "spirob_fleet.cli", *cli]
+        argv = ["ip", "netns", "exec", self.ns(host), sys.executable, "-m", module, *cli]
+        offset = log.stat().st_size if log.exists() else 0
         with open(log, "ab") as out:
             popen = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, cwd=self.dir(host), env=env,
                                      stdin=subprocess.DEVNULL)
-        proc = Proc(host, label, popen, log)
+        proc = Proc(host, label, popen, log, offset)
         self.procs.append(proc)
         return proc
 
@@ -228,7 +239,7 @@ class Bed:
         return ("--network", str(self.network_file(host)))
 
     def wait_line(self, proc: Proc, text: str, timeout_s: float = 60.0) -> float:
-        return wait_for(log_contains(proc.log, text), f"{proc.label} on {proc.host}", timeout_s,
+        return wait_for(lambda: text in proc.output(), f"{proc.label} on {proc.host}", timeout_s,
                         proc=proc.popen, log_path=proc.log)
 
     def start_router(self) -> Proc:
@@ -271,6 +282,14 @@ class Bed:
         agents = [self.start_agent(h, d) for h, devices in AGENTS.items() for d in devices]
         for proc in agents:
             self.wait_line(proc, "ready")
+
+    def start_probe(self, host: str = "ops", period_s: float = 0.02) -> tuple[Proc, Path]:
+        """A FleetClient on `host` writing what it sees to a JSON-lines file (tests/multihost/probe.py)."""
+        out = self.dir(host) / "probe.jsonl"
+        proc = self.spawn(host, "probe", "--network", str(self.network_file(host)), "--out", str(out),
+                          "--period-s", str(period_s), module="tests.multihost.probe")
+        self.wait_line(proc, "probe ready")
+        return proc, out
 
     def mission_argv(self, mission: Path) -> tuple[str, ...]:
         """`mission run` on the operator host, recording into its runs folder."""

@@ -1,0 +1,36 @@
+"""The multi-host bed as a module fixture: namespaces up once, torn down whatever happens."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from tests.multihost.bed import Bed, unavailable
+
+DEVICES = {"drone_arm", "planar_arm", "rigid_arm"}
+
+
+@pytest.fixture(scope="module")
+def bed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Bed]:
+    reason = unavailable()
+    if reason:
+        pytest.skip(f"multi-host bed unavailable: {reason}")
+    bed = Bed(Path(tmp_path_factory.mktemp("multihost")))
+    try:
+        bed.create()
+        bed.start_fleet()
+        bed.wait_devices(DEVICES)
+        yield bed
+    finally:
+        bed.destroy()
+
+
+@pytest.fixture
+def healthy(bed: Bed) -> Bed:
+    """The bed with every device back in `status` (a test before may have cut a link)."""
+    for host in ("drone", "arms"):
+        bed.heal(host)
+    bed.wait_devices(DEVICES)
+    return bed
