@@ -102,11 +102,9 @@ def _cmd_agent(args: argparse.Namespace) -> int:
     # --runs-dir it records on this host's disk, and `logs serve` + `logs pull` gather the run
     factory = agent_recorder
     if args.runs_dir is not None:
-        from spirob_fleet.recording.ship import local_run_dir
+        from spirob_fleet.recording.ship import local_recorder_factory
 
-        def factory(run_dir: str, recording_id: str, info: Any) -> Any:
-            return agent_recorder(local_run_dir(args.runs_dir, run_dir), recording_id, info)
-
+        factory = local_recorder_factory(args.runs_dir)
     run_agent(config, network, stop, telemetry_hz=args.telemetry_hz, on_ready=ready, recorder_factory=factory)
     print(f"agent {config.name} stopped", flush=True)
     return 0

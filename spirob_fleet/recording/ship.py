@@ -19,6 +19,7 @@ import contextlib
 import json
 import logging
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -46,6 +47,16 @@ def local_run_dir(runs_dir: Path, mission_run_dir: str | Path) -> Path:
         raise RecordingError(f"run folder {str(mission_run_dir)!r} has no usable run id",
                              hint="the mission sends runs/<run_id>") from None
     return Path(runs_dir) / run_id
+
+
+def local_recorder_factory(runs_dir: Path) -> Callable[[str, str, Any], Any]:
+    """The agent's recorder_factory that records a mission's run into runs_dir/<run_id>/ on this host."""
+    from spirob_fleet.recording.recorder import agent_recorder
+
+    def factory(run_dir: str, recording_id: str, info: Any) -> Any:
+        return agent_recorder(local_run_dir(runs_dir, run_dir), recording_id, info)
+
+    return factory
 
 
 def _run_files(runs_dir: Path, run_id: str) -> dict[str, int]:

@@ -66,13 +66,17 @@ def test_mission_across_three_hosts_gathers_every_hosts_recordings(healthy: Bed)
     assert merge.returncode == 0 and merged.stat().st_size > 0, merge.stderr
 
 
-@pytest.mark.parametrize("down_s", [2.0, 10.0])
-def test_partition_makes_safe_and_heals(healthy: Bed, down_s: float) -> None:
+@pytest.mark.parametrize(("down_s", "mission_name"), [(2.0, "hold_across"), (10.0, "hold_one")])
+def test_partition_makes_safe_and_heals(healthy: Bed, down_s: float, mission_name: str) -> None:
     """Cut the drone companion off mid-mission: its arm goes safe on its own, the mission ends naming
-    it, the agent is back after the heal without a restart, its recording arrives whole."""
+    it, the agent is back after the heal without a restart, its recording arrives whole.
+
+    The 10 s cut reaches Zenoh's 10 s lease: when the router drops the host, the other hosts'
+    traffic stalls about a second and a device driven there may go safe too (benchmarks/multihost.py
+    counts it), so that mission drives drone_arm alone."""
     agent = healthy.agent("drone_arm")
-    mission = healthy.start_mission(MISSIONS / "hold_across.yaml")
-    healthy.wait_line(mission, "> 2 cables", timeout_s=60)
+    mission = healthy.start_mission(MISSIONS / f"{mission_name}.yaml")
+    healthy.wait_line(mission, "hold both", timeout_s=60)
     time.sleep(1.0)  # driving, in position
     t_down = time.time()
     healthy.partition("drone")
@@ -86,7 +90,8 @@ def test_partition_makes_safe_and_heals(healthy: Bed, down_s: float) -> None:
     result = json.loads((run / "mission_result.json").read_text())
     assert result["outcome"] in ("failure", "aborted")
     assert "drone_arm" in result["reason"], result["reason"]
-    assert "planar_arm" in result["made_safe"]
+    if mission_name == "hold_across":
+        assert "planar_arm" in result["made_safe"]  # the mission made its other device safe itself
 
     # back in status without a restart: same process, never exited
     healthy.wait_devices(DEVICES, timeout_s=60)
@@ -96,9 +101,11 @@ def test_partition_makes_safe_and_heals(healthy: Bed, down_s: float) -> None:
     pulled = healthy.pull(run)
     local = healthy.runs_dir("drone") / run.name / "agent-drone_arm.rrd"
     assert (run / local.name).read_bytes() == local.read_bytes(), pulled
-    safe = figures.events(run, "drone_arm", "watchdog")
+    watchdog = figures.events(run, "drone_arm", "watchdog")
+    assert not [e for e in watchdog if e.wall_s < t_down], "it went safe before the cut: not driven"
+    safe = [e for e in watchdog if e.wall_s > t_down]
     assert safe, "no watchdog event recorded"
-    assert t_down < safe[0].wall_s < t_up, "made safe only after the link came back"
+    assert safe[0].wall_s < t_up, "made safe only after the link came back"
     assert safe[0].data.get("safe_action") == "relax"
     walls = figures.telemetry_wall_s(run, "drone_arm")
     during = walls[(walls > t_down) & (walls < t_up)]
