@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -177,7 +178,7 @@ def _pull(args: argparse.Namespace) -> int:
     from spirob_fleet.fleet.keys import FleetKeys
     from spirob_fleet.fleet.network import open_session
     from spirob_fleet.recording.runs import find_run
-    from spirob_fleet.recording.ship import close_recordings, pull_run
+    from spirob_fleet.recording.ship import close_recordings, missing_devices, pull_run
 
     run_dir = find_run(args.runs_dir, args.run)
     network = network_from_args(args)
@@ -189,7 +190,7 @@ def _pull(args: argparse.Namespace) -> int:
     finally:
         session.close()
     if args.json:
-        print(json.dumps(report.__dict__))
+        print(json.dumps(dataclasses.asdict(report)))
     else:
         for host, names in sorted(report.fetched.items()):
             print(f"{host}: fetched {', '.join(names)}")
@@ -198,4 +199,8 @@ def _pull(args: argparse.Namespace) -> int:
               f"hosts answering: {', '.join(sorted(report.hosts)) or 'none'}")
         for what, why in report.failed.items():
             print(f"not fetched: {what}: {why}", file=sys.stderr)
-    return 1 if report.failed else 0
+    missing = missing_devices(run_dir)
+    if missing:
+        print(f"no recording yet of {', '.join(missing)} (its host did not answer; pull again later)",
+              file=sys.stderr)
+    return 1 if report.failed or missing else 0

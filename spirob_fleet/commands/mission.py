@@ -129,14 +129,16 @@ def _run(args: argparse.Namespace) -> int:
 
 def _gather(session, keys, run_dir: Path) -> None:
     """Fetch the other hosts' recordings of the run (`logs pull`); say what is still out there."""
-    from spirob_fleet.recording.ship import pull_run
+    from spirob_fleet.recording.ship import missing_devices, pull_run
 
     report = pull_run(session, keys, run_dir)
     fetched = sum(len(names) for names in report.fetched.values())
     if fetched:
         print(f"logs: {fetched} file(s) gathered from {', '.join(sorted(report.fetched))}")
-    for what, why in report.failed.items():
-        print(f"logs: not gathered yet: {what} ({why}); later: spirob-fleet logs pull {run_dir.name}")
+    later = [*report.failed, *(f"{d} (its host did not answer)" for d in missing_devices(run_dir))]
+    if later:
+        print(f"logs: not gathered yet: {'; '.join(later)}; when its host is back: "
+              f"spirob-fleet logs pull {run_dir.name}")
 
 
 def _run_live(args: argparse.Namespace, spec, client, observers):

@@ -186,7 +186,7 @@ def pull_run(
     report = PullReport()
     for reply in _get(session, keys.all_logs("list"), {"run_id": run_id}, timeout_s):
         if reply.ok is None:
-            report.failed[str(reply.err.payload.to_bytes()[:80])] = _error_of(reply)
+            report.failed[f"listing {len(report.failed) + 1}"] = _error_of(reply)
             continue
         listing = json.loads(reply.ok.payload.to_bytes())
         host = str(listing["host"])
@@ -206,3 +206,11 @@ def pull_run(
             run.add_file(stem, name, device)
             report.fetched.setdefault(host, []).append(name)
     return report
+
+
+def missing_devices(run_dir: Path) -> list[str]:
+    """The run's devices with no recording in its folder yet (their host did not answer a pull)."""
+    from spirob_fleet.recording.runs import run_files
+
+    names = set(run_files(run_dir))
+    return [d for d in Run(run_dir).manifest.devices if not any(d in n for n in names)]

@@ -134,3 +134,9 @@ def test_cli_rejects_a_bad_host_name_without_a_traceback(tmp_path, capsys):
                  "--connect", _endpoint()])
     err = capsys.readouterr().err
     assert code != 0 and "host name" in err and "Traceback" not in err
+
+
+def test_missing_devices_names_the_run_devices_without_a_recording(tmp_path):
+    run = Run.create(tmp_path, wall_s=time.time(), mission="m", devices=("drone_arm", "planar_arm"))
+    (run.dir / "agent-planar_arm.rrd").write_bytes(b"x")
+    assert ship.missing_devices(run.dir) == ["drone_arm"]
