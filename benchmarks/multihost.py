@@ -1,6 +1,6 @@
 """Multi-host benchmark on the namespace bed (tests/multihost/bed.py): partitions, router restart, log route.
 
-1. Partitions. For each length (2 s and 10 s by default) `--trials` times: run
+1. Partitions. For each length (2 s and 10 s by default) and device host `--trials` times: run
    tests/multihost/missions/hold_across.yaml from the operator host (drone_arm on the drone companion,
    planar_arm on the arm host, both driven), cut one device host's link (which host, and when in the
    hold, 0.5–3 s after it starts, are drawn from the seed), heal it, gather the run (`logs pull`).
@@ -180,7 +180,7 @@ def log_route_cost(bed: Bed, pairs: int, window_s: float = 8.0) -> dict:
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--seed", type=int, default=None, help="default: fresh, printed")
-    p.add_argument("--trials", type=int, default=2, help="partitions per length")
+    p.add_argument("--trials", type=int, default=2, help="partitions per length and host")
     p.add_argument("--lengths", type=float, nargs="+", default=[2.0, 10.0], help="partition lengths, s")
     p.add_argument("--restarts", type=int, default=3)
     p.add_argument("--cpu-pairs", type=int, default=3, help="alternating 8 s windows without/with recording")
@@ -201,8 +201,10 @@ def main() -> int:
             _, probe_file = bed.start_probe("ops")
             trials = []
             for down_s in args.lengths:
-                for _ in range(args.trials):
-                    host, offset = rng.choice(sorted(CUT)), rng.uniform(1.0, 3.0)
+                hosts = [sorted(CUT)[i % len(CUT)] for i in range(args.trials * len(CUT))]
+                rng.shuffle(hosts)  # each host cut `trials` times per length, in an order from the seed
+                for host in hosts:
+                    offset = rng.uniform(1.0, 3.0)
                     trial = partition_trial(bed, probe_file, host, down_s, offset)
                     print(f"partition {down_s:g} s of {host} at +{offset:.2f} s: safe after "
                           f"{trial['time_to_safe_s']} s, rediscovered {trial['time_to_rediscover_s']} s "

@@ -342,11 +342,12 @@ def main(argv: list[str]) -> int:
     up.add_argument("--base", type=Path, default=Path("/tmp/spirob-multihost"), help="host folders go here")
     up.add_argument("--backend", default="ideal", help="cable groups' backend (ideal, sim)")
     up.add_argument("--no-drone", action="store_true", help="leave out the drone's vehicle sim and bridge")
-    sub.add_parser("down", help="remove every bed namespace (smh-*), killing what runs in them")
+    down = sub.add_parser("down", help="remove stale bed namespaces (smh-*) and their processes")
+    down.add_argument("--all", action="store_true", help="also those of beds still running (tests, `up`)")
     sub.add_parser("status", help="list the bed namespaces and what runs in each")
     args = p.parse_args(argv)
     if args.command == "down":
-        for f in STATE_DIR.glob("*.json") if STATE_DIR.is_dir() else []:
+        for f in STATE_DIR.glob("*.json") if args.all and STATE_DIR.is_dir() else []:
             f.unlink()
         print(f"removed: {', '.join(cleanup_stale()) or 'nothing'}")
         return 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -12,12 +13,13 @@ from tests.multihost.bed import Bed, unavailable
 DEVICES = {"drone_arm", "planar_arm", "rigid_arm"}
 
 
-@pytest.fixture(scope="module")
-def bed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Bed]:
+@contextmanager
+def running_bed(base: Path, backend: str) -> Iterator[Bed]:
+    """A bed with the whole fleet up on `backend`; skips where namespaces cannot be made."""
     reason = unavailable()
     if reason:
         pytest.skip(f"multi-host bed unavailable: {reason}")
-    bed = Bed(Path(tmp_path_factory.mktemp("multihost")))
+    bed = Bed(base, backend=backend)
     try:
         bed.create()
         bed.start_fleet()
@@ -25,6 +27,12 @@ def bed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Bed]:
         yield bed
     finally:
         bed.destroy()
+
+
+@pytest.fixture(scope="module")
+def bed(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Bed]:
+    with running_bed(Path(tmp_path_factory.mktemp("multihost")), "ideal") as b:
+        yield b
 
 
 @pytest.fixture
