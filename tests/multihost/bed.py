@@ -140,6 +140,8 @@ class Bed:
     tag: str = field(default_factory=lambda: secrets.token_hex(2))
     procs: list[Proc] = field(default_factory=list)
     backend: str = "ideal"
+    extra_json5: dict = field(default_factory=dict)
+    """Zenoh settings every host's network file adds (e.g. {"transport/link/tx/lease": 3000})."""
 
     # --- names -------------------------------------------------------------------------------------
     def ns(self, host: str) -> str:
@@ -193,7 +195,7 @@ class Bed:
             net = {"fleet": FLEET, "mode": "router", "listen": [self.router_endpoint], "connect": []}
         else:
             net = {"fleet": FLEET, "mode": "client", "connect": [self.router_endpoint]}
-        net["extra_json5"] = {}
+        net["extra_json5"] = dict(self.extra_json5)
         self.network_file(host).write_text(json.dumps(net, indent=2) + "\n")  # JSON is YAML
 
     def destroy(self) -> None:
