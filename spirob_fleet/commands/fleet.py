@@ -116,11 +116,12 @@ def _cmd_agent(args: argparse.Namespace) -> int:
 
     from spirob_fleet.recording.recorder import agent_recorder
 
-    # every agent can record a run into rerun when a mission asks it to ("record" op); the devices
-    # of one process share one owner per CAN bus
+    # every agent can record a run into rerun when a mission asks it to ("record" op), under
+    # --runs-dir only; with --record-on-host it records there whatever path the mission names, and
+    # `logs serve` + `logs pull` gather the run. The devices of one process share one owner per CAN bus.
     run_agents(
         configs, networks, stop, telemetry_hz=args.telemetry_hz, on_ready=ready,
-        recorder_factory=agent_recorder, runs_dir=args.runs_dir,
+        recorder_factory=agent_recorder, runs_dir=args.runs_dir, record_on_host=args.record_on_host,
     )
     print(f"agent {', '.join(c.name for c in configs)} stopped", flush=True)
     return 0
@@ -406,6 +407,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--backend", help="override the file's backend (e.g. ideal, sim, dji_can)")
     p.add_argument("--telemetry-hz", type=float, default=None, help="override the file's telemetry rate")
     p.add_argument("--runs-dir", default="runs", help="the one folder the `record` op may write runs under")
+    p.add_argument("--record-on-host", action="store_true",
+                   help="record a mission's run into --runs-dir/<run_id>/ on this host, whatever path the "
+                   "mission names (served by `logs serve`, gathered by the mission host's `logs pull`)")
     _add_network(p)
     p.set_defaults(func=_cmd_agent)
 

@@ -42,6 +42,9 @@ def generate_acl(fleet: str, devices: Iterable[tuple[str, str | None]]) -> dict[
         _rule("operator_mission_control", ["declare_queryable", "query", "reply"], "ingress",
               [k.mission_control]),
         _rule("operator_mission_control_out", ["query", "reply"], "egress", [k.mission_control]),
+        # each host's `logs serve` (an operator process there) and the mission host's `logs pull`
+        _rule("operator_logs", ["declare_queryable", "query", "reply"], "ingress", [k.all_logs("**")]),
+        _rule("operator_logs_out", ["declare_queryable", "query", "reply"], "egress", [k.all_logs("**")]),
         # declarations the router passes on, so that publishers and queriers know where to send
         _rule("operator_learns_queryables", ["declare_queryable"], "egress",
               [k.all("cmd"), k.mission_control]),

@@ -90,6 +90,7 @@ class DeviceAgent:
         recorder_factory: RecorderFactory | None = None,
         telemetry_hz: float | None = None,
         runs_dir: str | Path | None = None,
+        record_on_host: bool = False,
     ) -> None:
         self.config = config
         self.backend = backend
@@ -116,6 +117,9 @@ class DeviceAgent:
         self.recorder: Any = None
         self.recorder_factory = recorder_factory
         self.runs_dir = None if runs_dir is None else Path(runs_dir)
+        self.record_on_host = record_on_host
+        """Record a mission's run into runs_dir/<run_id>/ whatever path the mission names (its host's
+        path means nothing here); `logs serve` serves it and the mission host's `logs pull` gathers it."""
         """The one folder `record` may write under (None: no recording)."""
         self.latest: Any = None
         self.seq = 0

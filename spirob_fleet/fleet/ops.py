@@ -307,6 +307,10 @@ class OpHandler:
         is (or can become) a folder."""
         agent = self.agent
         root = Path(agent.runs_dir).resolve()
+        if agent.record_on_host:  # this host's own folder for the run, by its run id alone
+            from spirob_fleet.recording.ship import local_run_dir
+
+            return local_run_dir(root, requested)
         target = Path(requested)
         target = (target if target.is_absolute() else root / target).resolve()
         if target != root and root not in target.parents:
@@ -323,6 +327,9 @@ class OpHandler:
 
     def _record_stop(self, req: rq.RecordStopRequest, events: list[Event]) -> dict:
         agent = self.agent
+        only = req.recording_id  # `logs pull` closes a run's recording, never a newer one
+        if only is not None and getattr(agent.recorder, "recording_id", None) != only:
+            return {"was_recording": False}
         recorder, agent.recorder = agent.recorder, None
         if recorder is not None:
             recorder.close()

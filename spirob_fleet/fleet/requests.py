@@ -147,9 +147,11 @@ class RecordRequest(_Request):
 
 
 class RecordStopRequest(_Request):
-    """Stop recording."""
+    """Stop recording (only the recording of that id, when given: `logs pull` never closes a newer one)."""
 
     op: Literal["record_stop"]
+    recording_id: Annotated[StrictStr, Field(min_length=1, max_length=128,
+                                             pattern=r"^[A-Za-z0-9_.:-]+$")] | None = None
 
 
 class AddObjectRequest(_Request):

@@ -25,6 +25,7 @@ def run_agents(
     telemetry_hz: float | None = None,
     on_ready: Callable[[DeviceAgent], None] | None = None,
     runs_dir: str | None = None,
+    record_on_host: bool = False,
 ) -> None:
     """Serve several devices from this process, one agent each (on its own network: its session and
     credentials), until `stop` is set.
@@ -41,7 +42,8 @@ def run_agents(
     def serve(config: DeviceConfig, network: FleetNetwork) -> None:
         try:
             run_agent(config, network, stop, recorder_factory=recorder_factory, telemetry_hz=telemetry_hz,
-                      on_ready=on_ready, buses=buses, runs_dir=runs_dir)
+                      on_ready=on_ready, buses=buses, runs_dir=runs_dir,
+                      record_on_host=record_on_host)
         except BaseException as exc:
             errors.append(exc)
             stop.set()
@@ -66,6 +68,7 @@ def run_agent(
     on_ready: Callable[[DeviceAgent], None] | None = None,
     buses: Any = None,
     runs_dir: str | None = None,
+    record_on_host: bool = False,
 ) -> None:
     """Build the backend, open a session, serve the device until `stop` is set; always cleans up."""
     backend = create_backend(config, buses=buses)
@@ -83,6 +86,7 @@ def run_agent(
             recorder_factory=recorder_factory,
             telemetry_hz=telemetry_hz,
             runs_dir=runs_dir,
+            record_on_host=record_on_host,
         )
         with agent:
             if on_ready is not None:
