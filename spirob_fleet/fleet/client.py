@@ -107,6 +107,9 @@ class FleetClient:
         self._fetch_alive()
         self._background = threading.Thread(target=self._background_loop, name="fleet-client")
         self._background.start()
+        # renewals on a thread of their own: a slow device's renewal must not delay another's keep-alives
+        self._lease_thread = threading.Thread(target=self._lease_loop, name="fleet-client-leases")
+        self._lease_thread.start()
 
     def _fetch_alive(self, timeout_s: float = 2.0) -> None:
         # Seen through a router in client mode, a liveliness subscriber's history sometimes misses
@@ -141,8 +144,9 @@ class FleetClient:
         """Stop keep-alives, give the leases back, undeclare subscribers (and close the session if this
         client opened it)."""
         self._stop.set()
-        if self._background.is_alive():
-            self._background.join()
+        for thread in (self._background, self._lease_thread):
+            if thread.is_alive():
+                thread.join()
         self.release()
         for entity in [*self._subs, *self._queriers.values()]:
             with contextlib.suppress(Exception):
@@ -437,18 +441,18 @@ class FleetClient:
 
     def _background_loop(self) -> None:
         next_sync = time.monotonic() + RESYNC_PERIOD_S
-        next_renew = time.monotonic() + LEASE_RENEW_S
         while not self._stop.wait(KEEPALIVE_PERIOD_S):
             for device in list(self._keepalive):
                 with contextlib.suppress(Exception):  # a silent device is the watchdog's business
                     self.command(device, "keepalive", timeout_s=KEEPALIVE_PERIOD_S)
-            if time.monotonic() >= next_renew:
-                next_renew = time.monotonic() + LEASE_RENEW_S
-                self._renew_leases()
             if time.monotonic() >= next_sync:
                 next_sync += RESYNC_PERIOD_S
                 with contextlib.suppress(Exception):
                     self._fetch_alive(timeout_s=0.5)
+
+    def _lease_loop(self) -> None:
+        while not self._stop.wait(LEASE_RENEW_S):
+            self._renew_leases()
 
     def _renew_leases(self) -> None:
         for device in [d for d in list(self._leases) if d not in self._keepalive]:
