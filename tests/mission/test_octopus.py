@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import math
 import threading
 from pathlib import Path
@@ -99,7 +100,7 @@ def test_grasp_of_a_50mm_cylinder_holds_in_simulation(grasp_run) -> None:
     rec = result.records("octopus_grasp")[0]
     m = rec.measured
     assert result.outcome == "success", result.reason
-    assert m["grasp_held"] is True and m["hold_contact_fraction"] >= 0.9
+    assert m["grasp_held"] is True and m["hold_contact_fraction"] >= 0.9 and m["held_by"] == "scene: held"
     assert m["hold_contact_force_n"] > 1.0
     assert m["hold_mean_tension_n"] == pytest.approx(30.0, abs=1.5)
     assert m["peak_tension_n"]["reach"] >= 29.0
@@ -123,6 +124,32 @@ def test_no_contact_is_detected_without_an_object(calibrated) -> None:
     assert "no contact after pulling the reaching cable 16.0 cm" in rec.message
     assert rec.measured["threshold_from"] == "calibration"
     assert "contact_current_a" not in rec.measured and rec.measured["final_phase"] == "reaching"
+
+
+FALSE_TOUCH = {**GRASP, "contact_current_a": 0.001, "grasp_tension_n": 20.0}
+"""A threshold under the sensor's noise: "contact" at once, then wrap and grasp on nothing."""
+
+
+def test_a_grasp_the_cables_accept_and_the_scene_does_not_hold_is_a_failure(tmp_path: Path) -> None:
+    far = {**cup(), "position_m": [0.42 * math.cos(0.7), 0.42 * math.sin(0.7), 0.05]}  # beyond the arm
+    result, _ = run([{**FALSE_TOUCH, "target": {"object": "cup"}}], [far], store=CalibrationStore(tmp_path))
+    rec = result.records("octopus_grasp")[0]
+    m = rec.measured
+    # the cables alone would pass it (tension held, no creep, no empty-grasp calibration to compare)
+    assert m["hold_mean_tension_n"] >= 0.8 * 20.0 and m["hold_drift_m"] <= 0.01
+    assert m["grasp_held"] is False and m["hold_contact_fraction"] == 0.0
+    assert result.outcome == "failure" and rec.status == "failure"
+    assert "the scene says nothing is held" in rec.message
+
+
+def test_without_a_scene_the_cables_alone_refuse_a_grasp_on_nothing(calibrated) -> None:
+    """As on hardware: no scene to ask; the grasping cable curls the arm on itself, which the cables see
+    (no grasp tension within MAX_GRASP_PULL_M, or a length as curled as the calibrated empty grasp)."""
+    step = {**FALSE_TOUCH, "grasp_tension_n": 30.0}  # the calibrated empty grasp's tension
+    result, _ = run([{**step, "target": {"p_m": 0.3, "alpha_rad": 0.3}}], store=calibrated[1])
+    rec = result.records("octopus_grasp")[0]
+    assert result.outcome == "failure" and "grasp_held" not in rec.measured
+    assert re.search("nothing (is )?in the grasp", rec.message), rec.message
 
 
 def test_phases_happen_in_order_with_the_right_cable_modes(grasp_run) -> None:
@@ -225,6 +252,8 @@ def test_profile_threshold_follows_the_pull_and_the_holding_tension() -> None:
     assert t.at(10.0, 0.1) == pytest.approx(1.1 * 0.4 + 0.02)  # halfway between the two runs
     assert t.at(14.0, 0.0) == pytest.approx(1.1 * 0.25 + 0.02)  # extrapolated above the calibrated F1⁰
     assert t.at(10.0) == 0.5  # without a pull: the single threshold
+    # below the calibrated F1⁰: the lowest run's profile, never extrapolated down (it went under zero)
+    assert t.at(2.0, 0.05) == t.at(8.0, 0.05) > 0
     assert Threshold(0.3, 0.01, 10.0, "x").at(12.0, 0.07) == pytest.approx(0.32)
 
 

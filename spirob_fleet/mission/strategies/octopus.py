@@ -9,8 +9,10 @@ Phases and cable modes (hold = the holding cable, reach = the reaching cable):
   grasping: reach speed −reach_speed until its tension reaches grasp_tension_n (pulls the object
             towards the base), then transfer_length_m more, then reach force grasp_tension_n;
   holding:  HOLD_CHECK_S of checking that the reaching cable keeps its tension and length.
-Success is decided from the cables; in simulation the step also records `grasp_held` from the scene
-(the arm's contact force on the object over the hold check, and where the object went).
+Success means held. On hardware the cables decide it: the reaching cable kept its tension, did not
+creep, and stopped short of where the calibration's empty grasp stopped. In simulation the scene
+must also say held (`grasp_held`: the arm's contact force on the object over the hold check, and
+where the object went); a grasp the cables accept and the scene does not is a failure.
 """
 
 from __future__ import annotations
@@ -283,8 +285,22 @@ class OctopusGraspBehaviour(Behaviour):
                 f"{HOLD_CHECK_S:g} s at {mean_n:.1f} N"
             )
         held = self.measured.get("grasp_held")
-        extra = "" if held is None else f"; scene: {'held' if held else 'NOT held'}"
-        return self.succeed(f"grasped at {mean_n:.1f} N, drift {drift * 1000:.1f} mm{extra}")
+        if held is False:  # simulation: the cables look fine, but the scene says the object is not held
+            m = self.measured
+            return self.fail(
+                f"the cables say grasped ({mean_n:.1f} N, drift {drift * 1000:.1f} mm) but the scene says "
+                f"nothing is held: the arm touched the object in {m['hold_contact_fraction']:.0%} of the "
+                f"hold check{', and it dropped' if m['object_dropped'] else ''}"
+            )
+        if held:
+            evidence = "scene: held"
+        elif self.empty_grasp_m is not None:
+            short_m = reach.length_m - self.empty_grasp_m
+            evidence = f"reaching cable {short_m * 100:.1f} cm short of the calibrated empty grasp"
+        else:
+            evidence = "no empty-grasp calibration: emptiness not checked"
+        self.measured["held_by"] = evidence
+        return self.succeed(f"grasped at {mean_n:.1f} N, drift {drift * 1000:.1f} mm; {evidence}")
 
     def stop(self, ctx: MissionContext) -> None:
         if self.phase is not None and f"{self.phase.value}_s" not in self.measured:

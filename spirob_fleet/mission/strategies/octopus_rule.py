@@ -73,7 +73,8 @@ class Threshold:
     Without a profile: current_a + slope·(F1⁰ − reference) (the paper's single threshold when the
     slope is 0). With a profile (calibration runs at several F1⁰, current binned by reaching-cable
     pull): margin × the largest no-contact current at that pull, interpolated in F1⁰ (extrapolated
-    linearly outside the calibrated F1⁰), plus PROFILE_FLOOR_A.
+    linearly above the calibrated F1⁰; below it, the lowest run's: extrapolating down drove the
+    threshold under zero and every reach "touched" at once), plus PROFILE_FLOOR_A.
     """
 
     current_a: float
@@ -98,6 +99,7 @@ class Threshold:
         else:
             order = np.argsort(f1s)
             f1s, at_reach = f1s[order], at_reach[order]
+            f1_n = max(f1_n, float(f1s[0]))  # below the calibrated F1⁰: the lowest run's (never negative)
             k = int(np.clip(np.searchsorted(f1s, f1_n) - 1, 0, len(f1s) - 2))
             w = (f1_n - f1s[k]) / (f1s[k + 1] - f1s[k])
             base = float(at_reach[k] + w * (at_reach[k + 1] - at_reach[k]))
