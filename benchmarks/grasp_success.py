@@ -11,6 +11,8 @@ handed by a person to the 2-cable robot; `--free` leaves them free on the table 
 light touch: the harder case the paper's discussion mentions).
 
     .venv/bin/python benchmarks/grasp_success.py                 # the default 6 × 6 protocol
+    .venv/bin/python benchmarks/grasp_success.py --random 200    # 200 trials from a fresh seed (printed)
+    .venv/bin/python benchmarks/grasp_success.py --random 200 --seed 1001 --free
     .venv/bin/python benchmarks/grasp_success.py --objects cylinder:0.03 box:0.06 --positions 0.3,20
     .venv/bin/python benchmarks/grasp_success.py --fit --objects cylinder:0.05 --f1 4 7 10 13 16 \
         --positions 0.24,10 0.24,20 … --save-calibration calibration   # sweep F1⁰ → fit c0..c2
@@ -20,7 +22,15 @@ F1⁰ = 4…16 N (c1 = c2 = 0, c0 = F1⁰); the middle of the F1⁰ range that g
 F1⁰; least squares of F1⁰ = −c1·p + c2·α + c0 through them. --save-calibration puts c0..c2 in the
 device's calibration store, where octopus_grasp takes them (before the built-in fit).
 
-Prints the object × position table and the rate; writes benchmarks/results/grasp_success.json.
+--random N draws N trials from one seed (fresh and printed unless --seed): shape (cylinder, ball,
+box, egg), size 20–110 mm, position uniform over the graspable area that benchmarks/graspable_area.py
+mapped for that size, and the position the strategy is given off by up to ±1 cm on each axis (the
+target is a position, as a camera would give it, not the scene object). See grasp_random.py.
+Protocol positions outside the mapped area (or overlapping the arm at rest) are refused before the
+run, with the reason, and not counted; --outside-ok runs those outside the mapped area anyway.
+
+Prints the table (with --random: every trial, then the rate per shape and size) and the rate; writes
+benchmarks/results/grasp_success.json with every trial and the mujoco/numpy versions.
 """
 
 from __future__ import annotations
@@ -34,6 +44,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
+import secrets  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from concurrent.futures import ProcessPoolExecutor  # noqa: E402
@@ -42,6 +53,7 @@ from typing import Any  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 DEVICE_FILE = ROOT / "devices" / "planar_arm.yaml"
 RESULT = ROOT / "benchmarks" / "results" / "grasp_success.json"
+AREA = ROOT / "benchmarks" / "results" / "graspable_area.json"
 DEVICE = "planar_arm"
 OBJECT_Z_M = 0.0
 
@@ -52,23 +64,35 @@ DEFAULT_POSITIONS = ["0.24,22", "0.28,18", "0.28,25", "0.32,15", "0.32,20", "0.3
 cylinder: p 0.24–0.36 m, α 10–30°), where the 100 mm cylinder clears the arm at rest."""
 
 
-def object_spec(text: str, fixed: bool) -> dict[str, Any]:
-    """'kind:size_m' → a scene object resting on the table (its centre at the arm's mid-height)."""
+ARM_PLANE_Z_M = 0.0398
+"""Height of the planar arm's centre line above the table (its body points at rest; the table scene
+clamps the base at half the base unit's depth). A held ball or egg is held there, in the arm's plane."""
+SHAPES = ("cylinder", "sphere", "box", "egg")
+RANDOM_SIZE_M = (0.02, 0.11)
+POSITION_ERROR_M = 0.01
+"""The strategy is given the object's position with up to this error on each axis (a camera's)."""
+
+
+def object_spec(text: str, fixed: bool, yaw_rad: float = 0.0) -> dict[str, Any]:
+    """'kind:size_m' → a scene object: cylinders and boxes (0.1 m tall) stand on the table; a ball or
+    an egg held in place (fixed) is held in the arm's plane, a free one rests on the table."""
     kind, _, size = text.partition(":")
     size_m = float(size) if size else 0.05
+    yaw = [math.cos(yaw_rad / 2), 0.0, 0.0, math.sin(yaw_rad / 2)]
     if kind == "cylinder":
         spec = {"kind": "cylinder", "diameter_m": size_m, "height_m": 0.1, "z": 0.05}
     elif kind == "sphere":
-        spec = {"kind": "sphere", "diameter_m": size_m, "z": size_m / 2}
+        spec = {"kind": "sphere", "diameter_m": size_m, "z": ARM_PLANE_Z_M if fixed else size_m / 2}
     elif kind == "box":
-        spec = {"kind": "box", "size_m": [size_m, size_m, 0.1], "z": 0.05}
+        spec = {"kind": "box", "size_m": [size_m, size_m, 0.1], "z": 0.05, "quat_wxyz": yaw}
     elif kind == "egg":
+        lying = [math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0]  # long axis in the table plane
         spec = {
             "kind": "egg",
             "diameter_m": size_m,
             "length_m": size_m * 1.3,
-            "quat_wxyz": [math.cos(math.pi / 4), math.sin(math.pi / 4), 0.0, 0.0],
-            "z": size_m / 2,
+            "quat_wxyz": _quat_mul(yaw, lying),
+            "z": ARM_PLANE_Z_M if fixed else size_m / 2,
         }
     else:
         raise SystemExit(f"unknown object kind {kind!r}: use cylinder, sphere, box or egg")
@@ -76,10 +100,47 @@ def object_spec(text: str, fixed: bool) -> dict[str, Any]:
     return spec
 
 
+def _quat_mul(a: list[float], b: list[float]) -> list[float]:
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return [
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ]
+
+
 def parse_position(text: str) -> tuple[float, float]:
     """'p_m,alpha_deg' → (p m, α rad)."""
     p, _, a = text.partition(",")
     return float(p), math.radians(float(a or 0.0))
+
+
+def _sibling(name: str) -> Any:
+    """Another script of benchmarks/ as a module (benchmarks/ is not a package, nor on sys.path)."""
+    import importlib.util
+
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def versions() -> dict[str, str]:
+    """The versions of the packages a result depends on (the physics engine above all)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {}
+    for name in ("mujoco", "numpy", "spirob-fleet"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "not installed"
+    return out
 
 
 def calibrate(store_dir: str, margin: float | None = None) -> dict[str, Any]:
@@ -104,6 +165,35 @@ def calibrate(store_dir: str, margin: float | None = None) -> dict[str, Any]:
     return store.get(DEVICE)
 
 
+class ArmAtRest:
+    """The simulated arm at rest, to ask before a run whether an object placed somewhere overlaps it."""
+
+    def __init__(self) -> None:
+        from spirob_fleet.mission.local import LocalFleet
+
+        self.fleet = LocalFleet.from_files([DEVICE_FILE])
+
+    def overlaps(self, obj: dict[str, Any], x_m: float, y_m: float) -> bool:
+        """True when the scene refuses the object at (x, y) (it overlaps the arm at rest)."""
+        from spirob_fleet.errors import SceneError
+
+        spec = dict(obj)
+        z = spec.pop("z")
+        spec.update(name="probe", position_m=[x_m, y_m, z])
+        try:
+            self.fleet.add_object(DEVICE, spec)
+        except SceneError:
+            return True
+        self.fleet.remove_object(DEVICE, "probe")
+        return False
+
+    def __enter__(self) -> ArmAtRest:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.fleet.close()
+
+
 def trial(job: dict[str, Any]) -> dict[str, Any]:
     """One grasp: a fresh simulated arm, the object at (p, α), the octopus_grasp mission."""
     from spirob_fleet.mission.calibration import CalibrationStore
@@ -115,12 +205,9 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
     obj = dict(job["object"])
     z = obj.pop("z")
     obj.update(name="target", position_m=[p * math.cos(alpha), p * math.sin(alpha), z])
-    step: dict[str, Any] = {
-        "type": "octopus_grasp",
-        "device": DEVICE,
-        "target": {"object": "target"},
-        "timeout_s": 40,
-    }
+    given = job.get("given_xy_m")  # the position the strategy is told (a camera's, with its error)
+    target = {"object": "target"} if given is None else {"position_m": [given[0], given[1], z]}
+    step: dict[str, Any] = {"type": "octopus_grasp", "device": DEVICE, "target": target, "timeout_s": 40}
     step.update(job.get("step", {}))
     spec = MissionSpec.model_validate(
         {
@@ -166,12 +253,16 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
 
 
 def _key(job: dict[str, Any]) -> dict[str, Any]:
-    return {
+    key = {
         "object": job["name"],
         "p_m": job["p_m"],
         "alpha_deg": round(math.degrees(job["alpha_rad"]), 1),
         "f1_override_n": job.get("step", {}).get("c0"),
     }
+    for extra in ("given_xy_m", "yaw_deg", "index"):
+        if extra in job:
+            key[extra] = job[extra]
+    return key
 
 
 def run_jobs(jobs: list[dict[str, Any]], workers: int) -> list[dict[str, Any]]:
@@ -227,8 +318,49 @@ def main(argv: list[str] | None = None) -> int:
         metavar="DIR",
         help="with --fit: store the fitted c0..c2 in the device's calibration in DIR (e.g. calibration)",
     )
+    ap.add_argument(
+        "--random", type=int, metavar="N", help="N trials drawn over the graspable area (see above)"
+    )
+    ap.add_argument(
+        "--coeffs",
+        nargs=3,
+        type=float,
+        metavar=("C0", "C1", "C2"),
+        help="the step's F1⁰ rule (default: the device's)",
+    )
+    ap.add_argument("--seed", type=int, help="with --random: the draw's seed (default: a fresh one, printed)")
+    ap.add_argument(
+        "--area", type=Path, default=AREA, help="the graspable-area map (graspable_area.py's JSON)"
+    )
+    ap.add_argument(
+        "--outside-ok", action="store_true", help="run protocol positions outside the mapped area anyway"
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
+    ga, gr = _sibling("graspable_area"), _sibling("grasp_random")
+    fixed = not args.free
+    draw: dict[str, Any] = {}
+    if args.random is not None:
+        if args.random < 1:
+            raise SystemExit("--random needs at least 1 trial")
+        if args.seed is None:
+            args.seed = secrets.randbits(32)
+        print(f"seed {args.seed} (rerun with --seed {args.seed})")
+        draw = gr.draw_trials(
+            sys.modules[__name__], ga, ga.load_map(args.area), args.random, args.seed, fixed
+        )
+    elif not args.fit:
+        area = ga.load_map(args.area) if args.area.exists() and not args.outside_ok else None
+        objects = [(name, object_spec(name, fixed)) for name in args.objects]
+        bad = gr.refuse_outside(
+            sys.modules[__name__], ga, area, objects, [parse_position(p) for p in args.positions]
+        )
+        if bad:
+            raise SystemExit(
+                "refused before the run, outside the graspable area (not counted as failures):\n  "
+                + "\n  ".join(bad)
+                + ("\n(--outside-ok runs those outside the mapped area anyway)" if area is not None else "")
+            )
     with tempfile.TemporaryDirectory(prefix="grasp_cal_") as store:
         cal = calibrate(store, args.margin)
         print(
@@ -240,21 +372,31 @@ def main(argv: list[str] | None = None) -> int:
         )
         positions = [parse_position(p) for p in args.positions]
         objects = [(name, object_spec(name, not args.free)) for name in args.objects]
-        base = {"store": store}
+        base: dict[str, Any] = {"store": store}
+        if args.coeffs:
+            base["step"] = dict(zip(("c0", "c1", "c2"), args.coeffs, strict=True))
         if args.fit:
             return fit(args, objects, positions, base, cal, t0)
-        jobs = [
-            {**base, "name": n, "object": o, "p_m": p, "alpha_rad": a}
-            for n, o in objects
-            for p, a in positions
-        ]
-        print(
-            f"{len(jobs)} trials ({len(objects)} objects × {len(positions)} positions), {args.jobs} workers"
-        )
+        if draw:
+            jobs = [{**base, **job} for job in draw["jobs"]]
+            print(
+                f"{len(jobs)} random trials ({draw['redraws_overlapping_arm']} draws overlapped the arm "
+                "at rest and were drawn again)"
+            )
+        else:
+            jobs = [
+                {**base, "name": n, "object": o, "p_m": p, "alpha_rad": a}
+                for n, o in objects
+                for p, a in positions
+            ]
+            print(
+                f"{len(jobs)} trials ({len(objects)} objects × {len(positions)} positions), "
+                f"{args.jobs} workers"
+            )
         results = run_jobs(jobs, args.jobs)
     wall = time.perf_counter() - t0
     rate = sum(r["success"] for r in results) / len(results)
-    print(table(results, args.positions))
+    print(gr.summary_table(results) if draw else table(results, args.positions))
     print(
         f"success rate {rate:.1%} ({sum(r['success'] for r in results)}/{len(results)}; "
         "goal ≥ 90 %, paper 94.4 %)"
@@ -267,9 +409,21 @@ def main(argv: list[str] | None = None) -> int:
         "successes": sum(r["success"] for r in results),
         "goal": 0.9,
         "paper_rate": 0.944,
-        "objects": args.objects,
-        "positions": args.positions,
+        "objects": "random" if draw else args.objects,
+        "positions": "random" if draw else args.positions,
+        "random": None
+        if not draw
+        else {
+            "trials": args.random,
+            "seed": args.seed,
+            "shapes": list(SHAPES),
+            "size_m": list(RANDOM_SIZE_M),
+            "position_error_m": POSITION_ERROR_M,
+            "area": str(args.area.relative_to(ROOT) if args.area.is_relative_to(ROOT) else args.area),
+            "redraws_overlapping_arm": draw["redraws_overlapping_arm"],
+        },
         "fixed_objects": not args.free,
+        "versions": versions(),
         "calibration": cal,
         "wall_s": wall,
         "results": results,

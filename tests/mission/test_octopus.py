@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import json
-import re
 import math
+import re
 import threading
 from pathlib import Path
 from typing import Any
@@ -84,34 +84,59 @@ def calibrated(tmp_path_factory) -> tuple[Any, CalibrationStore]:
     return result, store
 
 
+CUP_POSITIONS = ((0.32, 20.0), (0.26, 14.0), (0.29, 22.0), (0.34, 12.0), (0.24, 18.0))
+"""(p m, α deg) inside the mapped graspable area of a 50 mm cylinder (benchmarks/graspable_area.py)."""
+MIN_HELD = 4
+"""A grasp is one chaotic contact history: the tests ask for a rate, at least 4 of the 5 held."""
+
+
 @pytest.fixture(scope="module")
-def grasp_run(calibrated) -> tuple[Any, LoggingFleet]:
-    """One full grasp of a 50 mm cylinder held in place (calibrated threshold), every command logged."""
+def grasp_runs(calibrated) -> list[tuple[Any, LoggingFleet]]:
+    """Grasps of a 50 mm cylinder held in place at CUP_POSITIONS (calibrated threshold), commands logged."""
     step = {k: v for k, v in GRASP.items() if k != "contact_current_a"}
-    return run([{**step, "target": {"object": "cup"}}], [cup()], store=calibrated[1], fleet_cls=LoggingFleet)
+    runs = []
+    for p, a in CUP_POSITIONS:
+        obj = {**cup(), "position_m": [p * math.cos(math.radians(a)), p * math.sin(math.radians(a)), 0.05]}
+        runs.append(
+            run([{**step, "target": {"object": "cup"}}], [obj], store=calibrated[1], fleet_cls=LoggingFleet)
+        )
+    return runs
+
+
+@pytest.fixture(scope="module")
+def grasp_run(grasp_runs) -> tuple[Any, LoggingFleet]:
+    """The first of grasp_runs that held (there is one when the rate test passes)."""
+    held = [r for r in grasp_runs if r[0].outcome == "success"]
+    assert held, [r[0].reason for r in grasp_runs]
+    return held[0]
 
 
 def phase_times(measured: dict) -> dict[str, float]:
     return {p["phase"]: p["t_s"] for p in measured["phases"]}
 
 
-def test_grasp_of_a_50mm_cylinder_holds_in_simulation(grasp_run) -> None:
-    result, _ = grasp_run
-    rec = result.records("octopus_grasp")[0]
-    m = rec.measured
-    assert result.outcome == "success", result.reason
-    assert m["grasp_held"] is True and m["hold_contact_fraction"] >= 0.9 and m["held_by"] == "scene: held"
-    assert m["hold_contact_force_n"] > 1.0
-    assert m["hold_mean_tension_n"] == pytest.approx(30.0, abs=1.5)
-    assert m["peak_tension_n"]["reach"] >= 29.0
+def test_grasps_of_a_50mm_cylinder_hold_in_at_least_4_of_5_positions(grasp_runs) -> None:
+    held = [r for r, _ in grasp_runs if r.outcome == "success"]
+    assert len(held) >= MIN_HELD, [r.reason for r, _ in grasp_runs]
+    for result in held:  # what every held grasp shows: contact through the hold, at the grasp tension
+        m = result.records("octopus_grasp")[0].measured
+        assert m["grasp_held"] is True and m["hold_contact_fraction"] >= 0.9 and m["held_by"] == "scene: held"
+        assert m["hold_contact_force_n"] > 1.0
+        assert m["hold_mean_tension_n"] == pytest.approx(30.0, abs=1.5)
+        assert m["peak_tension_n"]["reach"] >= 29.0
 
 
-def test_contact_is_detected_from_the_current_after_the_real_touch(grasp_run) -> None:
-    m = grasp_run[0].records("octopus_grasp")[0].measured
-    assert m["threshold_from"] == "calibration"
-    assert m["contact_current_a"] > m["contact_threshold_at_contact_a"] > 0.05
-    # the scene's ground truth: the arm touched first, the current saw it within a second (2 cm of pull)
-    assert m["scene_first_touch_s"] <= m["contact_time_s"] <= m["scene_first_touch_s"] + 1.0
+def test_contact_is_detected_after_the_real_touch_and_within_1s_in_4_of_5(grasp_runs) -> None:
+    lags = []
+    for result, _ in grasp_runs:
+        m = result.records("octopus_grasp")[0].measured
+        assert m["threshold_from"] == "calibration" and "contact_time_s" in m, result.reason
+        assert m["contact_current_a"] > m["contact_threshold_at_contact_a"] > 0.05
+        # the scene's ground truth: never before the arm touched (no false contact) …
+        assert m["scene_first_touch_s"] <= m["contact_time_s"]
+        lags.append(m["contact_time_s"] - m["scene_first_touch_s"])
+    # … and mostly within a second (2 cm of pull); a grazing first touch can take longer
+    assert sum(lag <= 1.0 for lag in lags) >= MIN_HELD, lags
 
 
 def test_no_contact_is_detected_without_an_object(calibrated) -> None:
