@@ -30,8 +30,8 @@ PAPER_COEFFS = (14.0, 13.0, 5.0)
 """The paper's (c0, c1, c2) for its own robot (determined experimentally)."""
 
 SIM_FIG3_COEFFS = (7.4, 2.3, 11.1)
-"""(c0, c1, c2) for the simulated fig3_planar arm (devices/planar_arm.yaml), used when neither the
-step nor the device's calibration gives coefficients. From `python benchmarks/grasp_success.py --fit
+"""(c0, c1, c2) for the simulated fig3_planar arm (devices/planar_arm.yaml), the default before
+SIM_MAP_COEFFS. From `python benchmarks/grasp_success.py --fit
 --objects cylinder:0.05 --f1 4 7 10 13 16 --positions …` over p = 0.24–0.40 m × α = 10–30° (25
 positions) on the sim before its spool-joint drive (0828d16): least squares through the middle of
 each position's successful F1⁰ range. On the spool-joint sim they grasp 36/36 in the benchmark; the
@@ -39,6 +39,16 @@ same fit redone there gives (10.3, 7.3, 5.8), which grasps 33/36, and the covera
 (`fit_coefficients_to_sweep`) finds that a constant 16 N suits 14 of the 15 graspable positions:
 in this model the reach barely depends on F1⁰ (the paper's rule rests on cable friction along the
 body, which the sim lumps into one tendon friction). Same signs as the paper's (14, 13, 5)."""
+
+SIM_MAP_COEFFS = (15.0, 0.0, 0.0)
+"""(c0, c1, c2) used when neither the step nor the device's calibration gives coefficients: the
+coverage fit (`fit_coefficients_to_sweep`) of the Figure 3C map (benchmarks/graspable_area.py:
+5 cm grid, 25/50/100 mm cylinders, F1⁰ = 5/10/15 N at each point). F1⁰ = 15 N lies in the grasping
+range of all 20 graspable points; SIM_FIG3_COEFFS give 12–13.5 N at the upper-left ones (α 27–45°,
+p 0.18–0.22 m), where only 15 N grasped, and random trials there missed ("no contact"). A linear
+rule cannot rise there and stay in range elsewhere with c1, c2 ≠ 0 by much: in this model the reach
+hardly depends on F1⁰ (the envelope's reaches at 2–24 N coincide), which mostly sets how hard the
+curled arm presses once it touches, and so whether the current sees the touch."""
 
 F1_MIN_N = 2.0
 """The holding tension never goes below this while reaching (a slack holding cable lets the arm
@@ -152,7 +162,7 @@ def profile_bins(pulls_m: Sequence[float], currents_a: Sequence[float], max_reac
 
 def coefficients(step: Any, calibration: dict[str, Any]) -> Coefficients:
     """c0..c2: the step's, else the device's calibration, else the fitted sim defaults (each on its own)."""
-    defaults = dict(zip(("c0", "c1", "c2"), SIM_FIG3_COEFFS, strict=True))
+    defaults = dict(zip(("c0", "c1", "c2"), SIM_MAP_COEFFS, strict=True))
     values, sources = {}, set()
     for key in ("c0", "c1", "c2"):
         if getattr(step, key, None) is not None:
