@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import importlib.util
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -13,19 +12,13 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _load(name: str) -> Any:
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
 def bench() -> tuple[Any, Any, Any, dict[str, Any]]:
-    gs, ga, gr = _load("grasp_success"), _load("graspable_area"), _load("grasp_random")
+    """grasp_success.py, graspable_area.py, grasp_random.py (benchmarks/ is no package) and the map."""
+    spec = importlib.util.spec_from_file_location("grasp_success", ROOT / "benchmarks" / "grasp_success.py")
+    gs = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gs)
+    ga, gr = gs._sibling("graspable_area"), gs._sibling("grasp_random")
     return gs, ga, gr, ga.load_map(ga.RESULT)
 
 
