@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import threading
 from pathlib import Path
 from typing import Any
@@ -83,34 +84,59 @@ def calibrated(tmp_path_factory) -> tuple[Any, CalibrationStore]:
     return result, store
 
 
+CUP_POSITIONS = ((0.32, 20.0), (0.26, 14.0), (0.29, 22.0), (0.34, 12.0), (0.24, 18.0))
+"""(p m, α deg) inside the mapped graspable area of a 50 mm cylinder (benchmarks/graspable_area.py)."""
+MIN_HELD = 4
+"""A grasp is one chaotic contact history: the tests ask for a rate, at least 4 of the 5 held."""
+
+
 @pytest.fixture(scope="module")
-def grasp_run(calibrated) -> tuple[Any, LoggingFleet]:
-    """One full grasp of a 50 mm cylinder held in place (calibrated threshold), every command logged."""
+def grasp_runs(calibrated) -> list[tuple[Any, LoggingFleet]]:
+    """Grasps of a 50 mm cylinder held in place at CUP_POSITIONS (calibrated threshold), commands logged."""
     step = {k: v for k, v in GRASP.items() if k != "contact_current_a"}
-    return run([{**step, "target": {"object": "cup"}}], [cup()], store=calibrated[1], fleet_cls=LoggingFleet)
+    runs = []
+    for p, a in CUP_POSITIONS:
+        obj = {**cup(), "position_m": [p * math.cos(math.radians(a)), p * math.sin(math.radians(a)), 0.05]}
+        runs.append(
+            run([{**step, "target": {"object": "cup"}}], [obj], store=calibrated[1], fleet_cls=LoggingFleet)
+        )
+    return runs
+
+
+@pytest.fixture(scope="module")
+def grasp_run(grasp_runs) -> tuple[Any, LoggingFleet]:
+    """The first of grasp_runs that held (there is one when the rate test passes)."""
+    held = [r for r in grasp_runs if r[0].outcome == "success"]
+    assert held, [r[0].reason for r in grasp_runs]
+    return held[0]
 
 
 def phase_times(measured: dict) -> dict[str, float]:
     return {p["phase"]: p["t_s"] for p in measured["phases"]}
 
 
-def test_grasp_of_a_50mm_cylinder_holds_in_simulation(grasp_run) -> None:
-    result, _ = grasp_run
-    rec = result.records("octopus_grasp")[0]
-    m = rec.measured
-    assert result.outcome == "success", result.reason
-    assert m["grasp_held"] is True and m["hold_contact_fraction"] >= 0.9
-    assert m["hold_contact_force_n"] > 1.0
-    assert m["hold_mean_tension_n"] == pytest.approx(30.0, abs=1.5)
-    assert m["peak_tension_n"]["reach"] >= 29.0
+def test_grasps_of_a_50mm_cylinder_hold_in_at_least_4_of_5_positions(grasp_runs) -> None:
+    held = [r for r, _ in grasp_runs if r.outcome == "success"]
+    assert len(held) >= MIN_HELD, [r.reason for r, _ in grasp_runs]
+    for result in held:  # what every held grasp shows: contact through the hold, at the grasp tension
+        m = result.records("octopus_grasp")[0].measured
+        assert m["grasp_held"] is True and m["hold_contact_fraction"] >= 0.9 and m["held_by"] == "scene: held"
+        assert m["hold_contact_force_n"] > 1.0
+        assert m["hold_mean_tension_n"] == pytest.approx(30.0, abs=1.5)
+        assert m["peak_tension_n"]["reach"] >= 29.0
 
 
-def test_contact_is_detected_from_the_current_after_the_real_touch(grasp_run) -> None:
-    m = grasp_run[0].records("octopus_grasp")[0].measured
-    assert m["threshold_from"] == "calibration"
-    assert m["contact_current_a"] > m["contact_threshold_at_contact_a"] > 0.05
-    # the scene's ground truth: the arm touched first, the current saw it within a second (2 cm of pull)
-    assert m["scene_first_touch_s"] <= m["contact_time_s"] <= m["scene_first_touch_s"] + 1.0
+def test_contact_is_detected_after_the_real_touch_and_within_1s_in_4_of_5(grasp_runs) -> None:
+    lags = []
+    for result, _ in grasp_runs:
+        m = result.records("octopus_grasp")[0].measured
+        assert m["threshold_from"] == "calibration" and "contact_time_s" in m, result.reason
+        assert m["contact_current_a"] > m["contact_threshold_at_contact_a"] > 0.05
+        # the scene's ground truth: never before the arm touched (no false contact) …
+        assert m["scene_first_touch_s"] <= m["contact_time_s"]
+        lags.append(m["contact_time_s"] - m["scene_first_touch_s"])
+    # … and mostly within a second (2 cm of pull); a grazing first touch can take longer
+    assert sum(lag <= 1.0 for lag in lags) >= MIN_HELD, lags
 
 
 def test_no_contact_is_detected_without_an_object(calibrated) -> None:
@@ -123,6 +149,32 @@ def test_no_contact_is_detected_without_an_object(calibrated) -> None:
     assert "no contact after pulling the reaching cable 16.0 cm" in rec.message
     assert rec.measured["threshold_from"] == "calibration"
     assert "contact_current_a" not in rec.measured and rec.measured["final_phase"] == "reaching"
+
+
+FALSE_TOUCH = {**GRASP, "contact_current_a": 0.001, "grasp_tension_n": 20.0}
+"""A threshold under the sensor's noise: "contact" at once, then wrap and grasp on nothing."""
+
+
+def test_a_grasp_the_cables_accept_and_the_scene_does_not_hold_is_a_failure(tmp_path: Path) -> None:
+    far = {**cup(), "position_m": [0.42 * math.cos(0.7), 0.42 * math.sin(0.7), 0.05]}  # beyond the arm
+    result, _ = run([{**FALSE_TOUCH, "target": {"object": "cup"}}], [far], store=CalibrationStore(tmp_path))
+    rec = result.records("octopus_grasp")[0]
+    m = rec.measured
+    # the cables alone would pass it (tension held, no creep, no empty-grasp calibration to compare)
+    assert m["hold_mean_tension_n"] >= 0.8 * 20.0 and m["hold_drift_m"] <= 0.01
+    assert m["grasp_held"] is False and m["hold_contact_fraction"] == 0.0
+    assert result.outcome == "failure" and rec.status == "failure"
+    assert "the scene says nothing is held" in rec.message
+
+
+def test_without_a_scene_the_cables_alone_refuse_a_grasp_on_nothing(calibrated) -> None:
+    """As on hardware: no scene to ask; the grasping cable curls the arm on itself, which the cables see
+    (no grasp tension within MAX_GRASP_PULL_M, or a length as curled as the calibrated empty grasp)."""
+    step = {**FALSE_TOUCH, "grasp_tension_n": 30.0}  # the calibrated empty grasp's tension
+    result, _ = run([{**step, "target": {"p_m": 0.3, "alpha_rad": 0.3}}], store=calibrated[1])
+    rec = result.records("octopus_grasp")[0]
+    assert result.outcome == "failure" and "grasp_held" not in rec.measured
+    assert re.search("nothing (is )?in the grasp", rec.message), rec.message
 
 
 def test_phases_happen_in_order_with_the_right_cable_modes(grasp_run) -> None:
@@ -225,6 +277,8 @@ def test_profile_threshold_follows_the_pull_and_the_holding_tension() -> None:
     assert t.at(10.0, 0.1) == pytest.approx(1.1 * 0.4 + 0.02)  # halfway between the two runs
     assert t.at(14.0, 0.0) == pytest.approx(1.1 * 0.25 + 0.02)  # extrapolated above the calibrated F1⁰
     assert t.at(10.0) == 0.5  # without a pull: the single threshold
+    # below the calibrated F1⁰: the lowest run's profile, never extrapolated down (it went under zero)
+    assert t.at(2.0, 0.05) == t.at(8.0, 0.05) > 0
     assert Threshold(0.3, 0.01, 10.0, "x").at(12.0, 0.07) == pytest.approx(0.32)
 
 
