@@ -17,7 +17,7 @@ side), binned by polar angle.
     .venv/bin/python benchmarks/graspable_area.py               # writes results/graspable_area.{json,png}
     .venv/bin/python benchmarks/graspable_area.py --grid-m 0.025 --sizes 0.05
 
-The PNG needs matplotlib (`pip install -e '.[bench]'`).
+The PNG is drawn with matplotlib (locked with the test extra).
 """
 
 from __future__ import annotations
@@ -301,7 +301,7 @@ def plot(summary: dict[str, Any], path: Path) -> None:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        print("no matplotlib: PNG not written (pip install -e '.[bench]')")
+        print("no matplotlib: PNG not written (./scripts/bootstrap installs it)")
         return
     env = summary["envelope"]
     fig, axes = plt.subplots(
