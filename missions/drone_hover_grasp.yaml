@@ -31,85 +31,40 @@ scene:
     # 0.5 m thick: the arm presses the lowered barrel onto it, and through a 5 cm pad the barrel tunnelled
     - {kind: box, name: ground, size_m: [3.0, 5.0, 0.5], position_m: [0.0, 3.5, -0.25], fixed: true}
     - {kind: barrel, name: barrel, position_m: [0.0, 3.14, 0.0], quat_wxyz: [0.7071068, 0.0, 0.0, 0.7071068]}
-# Hover points of the whip, local NED: 0.13-0.15 m and 0.20 m south of the handle (north 3.14 m), where
-# the whip caught it on simulated time from a still mount.
-waypoints:
-  hover_14: [3.00, 0.0, -1.06]
-  hover_13: [3.01, 0.0, -1.06]
-  hover_15: [2.99, 0.0, -1.06]
-  hover_20: [2.94, 0.0, -1.06]
 steps:
   - type: activate
     devices: [drone_arm]
   - {type: drone, name: arm the drone, action: arm}
   - {type: drone, name: take off, action: takeoff, altitude_m: 2.0}
   - {type: drone, name: approach high, action: goto, position_ned_m: [2.0, 0.0, -2.0], tolerance_m: 0.3}
-  - {type: drone, name: descend beside the barrel, action: goto, position_ned_m: [2.6, 0.0, -1.06],
+  - {type: drone, name: descend to the hover start, action: goto, position_ned_m: [2.64, 0.0, -1.41],
      tolerance_m: 0.2}
-  # 0.14 m south of the handle: on simulated time (a still mount, one whip each) the whip caught it
-  # from 0.13, 0.14 and 0.15 m, and at 0.20-0.21 m; it missed at 0.16-0.19 m and beyond 0.21 m
-  - {type: drone, name: creep to the hover point, action: goto, position_ned_m: [3.0, 0.0, -1.06],
-     tolerance_m: 0.05}
-  - {type: drone, name: hover, action: hold, duration_s: 1.0, tolerance_m: 0.3}
-  # The whip's catch depends on how the arm swings and where the drone is (a free barrel is also
-  # pushed): straighten the arm (cables back to their zero), let it hang limp and still, go to a
-  # hover point, whip and curl, tighten, and climb the first stage; the grasp counts when the barrel
-  # rose with the drone in that climb (measured in the arm's simulation). Else go back down and try
-  # again from the next hover point: the catch is chaotic in the offset (see `waypoints`), so a
-  # retry from another point that caught on simulated time misses less often together with the last.
-  - type: repeat
+  # the hover start: 0.5 m south of the barrel's handle, the arm clear above it
+  - {type: drone, name: hover at the start, action: hold, duration_s: 1.0, tolerance_m: 0.3}
+  # The grasp closes the loop on the arm's motors (spirob_fleet/mission/strategies/whip_grasp.py):
+  # the hover point is computed from where the barrel is (the scene here, a camera on hardware, with
+  # its error), the curl tightens when the curl cables feel the arm stopped by the handle, a miss is
+  # told from the cables (the curl packs as tight as an empty one), and the next whip is planned from
+  # what was seen (no contact: a step toward the barrel; a touch that slipped: half a step back).
+  - type: whip_grasp
     name: grasp the handle
-    over: [hover_14, hover_13, hover_15, hover_20, hover_14]
-    var: point
-    until: success
-    steps:
-      - {type: activate, name: (re)activate the arm, devices: [drone_arm]}   # after a watchdog stop
-      - type: cables
-        name: straighten and hang still
-        device: drone_arm
-        set:
-          - {cable: c1, mode: position, setpoint: 0.0 m}
-          - {cable: c2, mode: position, setpoint: 0.0 m}
-          - {cable: c3, mode: position, setpoint: 0.0 m}
-        hold_s: 1.5
-      - type: cables
-        name: go limp
-        device: drone_arm
-        set:
-          - {cable: c1, mode: relaxed}
-          - {cable: c2, mode: relaxed}
-          - {cable: c3, mode: relaxed}
-        hold_s: 1.5
-      - {type: drone, name: "go to hover point ${point}", action: goto, waypoint: "${point}", tolerance_m: 0.05}
-      # the whip catches the handle from 0.13 to 0.15 m south of it (simulated time, a still mount):
-      # wait until the drone is within 2.5 cm of the hover point
-      - {type: drone, name: wait for the hover point, action: hold, duration_s: 0.0, tolerance_m: 0.025}
-      - type: whip_curl
-        name: whip to the handle and curl
-        device: drone_arm
-        whip_cable: c1
-        curl_cables: [c2, c3]
-        curl_tension_n: 30 N
-        curl_time_s: 1.0
-        target: {object: barrel}
-      # the whip's 30 N curl catches the handle; pulled harder it holds the barrel through the climb
-      # (30 N: it slipped off the tip half-way up; on simulated time 55 N held it in a 0.4 m/s climb)
-      - type: cables
-        name: tighten the grasp
-        device: drone_arm
-        set:
-          - {cable: c2, mode: force, setpoint: 55 N}
-          - {cable: c3, mode: force, setpoint: 55 N}
-        hold_s: 1.0
-      # a hover starts once the arm's simulation has caught up (it runs slower than real time with
-      # the barrel in the arm, and the hold_s above is wall time): the tightened arm has had its
-      # time to curl the barrel up before the climb
-      - {type: drone, name: hold while the grasp tightens, action: hold, duration_s: 1.0, tolerance_m: 0.3}
-      # the climb in four go-tos of 0.31 m: one go-to of 1.24 m starts at 1.5 m/s (the position
-      # loop's gain 1.2/s), which shakes the barrel out of the arm; each stage checks the barrel
-      # rose with the drone (the step fails if it did not)
-      - {type: drone, name: climb with the barrel 1, action: goto, position_ned_m: [3.0, 0.0, -1.37],
-         tolerance_m: 0.1}
+    device: drone_arm
+    drone: drone
+    target: {object: barrel}
+    target_error_m: 0.0 m     # the scene's own pose; a camera's 1σ on hardware
+    standoff_m: 0.14 m        # the arm hangs 0.14 m south of the handle, 1.06 m above the barrel's base
+    above_m: 1.06 m
+    attempts: 6
+    whip_cable: c1
+    curl_cables: [c2, c3]
+    throw_tension_n: 30 N
+    # pulled harder than the throw, it holds the barrel through the climb (30 N: it slipped off the
+    # tip half-way up; on simulated time 55 N held it in a 0.4 m/s climb)
+    grip_tension_n: 55 N
+  # the climb in four go-tos of 0.31 m: one go-to of 1.24 m starts at 1.5 m/s (the position loop's
+  # gain 1.2/s), which shakes the barrel out of the arm; each stage checks the barrel rose with the
+  # drone (the step fails if it did not)
+  - {type: drone, name: climb with the barrel 1, action: goto, position_ned_m: [3.0, 0.0, -1.37], tolerance_m: 0.1}
   - {type: drone, name: climb with the barrel 2, action: goto, position_ned_m: [3.0, 0.0, -1.68], tolerance_m: 0.1}
   - {type: drone, name: climb with the barrel 3, action: goto, position_ned_m: [3.0, 0.0, -1.99], tolerance_m: 0.1}
   - {type: drone, name: climb with the barrel 4, action: goto, position_ned_m: [3.0, 0.0, -2.3], tolerance_m: 0.15}

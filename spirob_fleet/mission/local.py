@@ -22,8 +22,11 @@ class LocalFleet:
 
     realtime = False
 
-    def __init__(self, configs: Iterable[DeviceConfig]) -> None:
+    def __init__(self, configs: Iterable[DeviceConfig], vehicles: dict[str, Any] | None = None) -> None:
         self.configs: dict[str, DeviceConfig] = {}
+        self.vehicles: dict[str, Any] = dict(vehicles or {})
+        """drone name → a vehicle on this clock (drone.sim_time.SimTimeDrone): stepped at every tick,
+        its mount pose followed by the devices that hang from it."""
         self.backends: dict[str, Any] = {}
         self._now_s = 0.0
         self._lost_handlers: list[Callable[[str], None]] = []
@@ -72,6 +75,9 @@ class LocalFleet:
         self._poll(self._now_s + max(0.0, duration_s))
 
     def _poll(self, t_s: float) -> None:
+        for name, vehicle in self.vehicles.items():
+            vehicle.advance(t_s)
+            self.latest[name] = vehicle.mount_pose()
         mounts = {n for n, c in self.configs.items() if c.kind is DeviceKind.POSE_MOUNT}
         for name in sorted(self.backends, key=lambda n: n not in mounts):  # mounts first
             config = self.configs[name]

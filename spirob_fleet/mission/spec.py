@@ -230,6 +230,42 @@ class WhipCurlStep(StepBase):
     target: Target | None = None
 
 
+class WhipGraspStep(StepBase):
+    """Drone + 3-cable arm, closed loop: hover points computed from the target's position, whip, curl
+    tightened on contact (sensed on the curl cables), a miss told from the cables, the next attempt
+    planned from what was seen (no contact: a step toward the target; a touch that slipped: back)."""
+
+    type: Literal["whip_grasp"] = "whip_grasp"
+    device: DEVICE
+    drone: DEVICE = "drone"
+    target: Target
+    target_error_m: Length = Field(0.02, ge=0, description="1σ error of the target's position source (scene: "
+                                                             "0; a camera: its error); sizes the sweep")
+    standoff_m: Length = Field(0.14, gt=0, description="hover this far before the target along the "
+                                                             "whip (north at yaw 0)")
+    above_m: Length = Field(1.06, gt=0, description="the arm's mount this high above the target's position")
+    min_standoff_m: Length = Field(0.12, gt=0, description="closer, the hanging arm would touch the target")
+    step_m: Length = Field(0.02, gt=0, description="the re-plan's step")
+    clear_m: Length = Field(0.35, gt=0, description="rise this much above the hover point between attempts")
+    attempts: int = Field(6, ge=1, le=50)
+    tolerance_m: Length = Field(0.03, gt=0, description="the drone within this of the hover point to whip")
+    settle_s: Duration = Field(1.5, ge=0, description="the arm hangs limp this long (device time) "
+                                                              "before a whip")
+    whip_cable: str | int = 0
+    curl_cables: list[str | int] = [1, 2]
+    whip_pull_m: Length = Field(0.08, gt=0)
+    whip_time_s: Duration = Field(0.35, gt=0)
+    throw_tension_n: Force = Field(30.0, gt=0, description="the curl that throws the arm round the target")
+    grip_tension_n: Force = Field(55.0, gt=0, description="the curl on contact, held through the climb")
+    curl_time_s: Duration = Field(1.0, gt=0, description="the throw's longest time without contact")
+    wrap_s: Duration = Field(0.6, gt=0, description="device time the throw's pull goes on after contact")
+    grip_s: Duration = Field(1.0, gt=0, description="device time the grip pulls before the verdict")
+    pack_fraction: float = Field(0.75, gt=0, lt=1, description="missed when the curl packs tighter than "
+                                                               "this fraction of an empty curl")
+    empty_curl_length_m: Length | None = Field(None, lt=0, description="default: measured by one whip in "
+                                                                       "the clear before the first attempt")
+
+
 class ArrayPickStep(StepBase):
     """Array gripper on a rigid arm (Figure 6B): approach open, descend, curl round the object, lift, check
     the hold, carry, release. Heights are of the mount's flange above the object's position."""
@@ -317,6 +353,7 @@ Step = Annotated[
     | OctopusGraspStep
     | CalibrateContactStep
     | WhipCurlStep
+    | WhipGraspStep
     | ArrayPickStep
     | SequenceStep
     | ParallelStep

@@ -65,74 +65,98 @@ def test_lift_evidence_says_lifted_only_when_the_object_rose_with_the_drone() ->
     assert lift_evidence(z0, {"arm/barrel": 0.3}, 1.0, 2.2)["lifted"] == {"arm/barrel": False}
 
 
-# --- the grasp on the mission's hover geometry, simulated time ----------------------------------------
-class DroneMountFleet:
-    """A LocalFleet of drone_arm whose mount holds the mission's hover point, then climbs like the drone."""
-
-    def __init__(self, hover_enu_m: tuple[float, float, float], climb_m: float) -> None:
-        from spirob_fleet.device_config import load_device_file
-        from spirob_fleet.mission.local import LocalFleet
-
-        outer = self
-        self.hover, self.climb_m, self.climb_from_s = hover_enu_m, climb_m, None
-        self.barrel_z: list[float] = []
-
-        class Fleet(LocalFleet):
-            def sleep(self, duration_s: float) -> None:
-                super().sleep(duration_s)
-                outer._follow(self)
-
-        self.fleet = Fleet([load_device_file(ROOT / "devices" / "drone_arm.yaml")])
-        self.fleet.backends["drone_arm"].set_mount_pose(self.hover, YAW_NORTH)
-
-    def _follow(self, fleet) -> None:
-        x, y, z = self.hover
-        if self.climb_from_s is not None:  # the drone's climb at ~0.4 m/s
-            z += min(self.climb_m, 0.4 * (fleet.now_s() - self.climb_from_s))
-        backend = fleet.backends["drone_arm"]
-        backend.set_mount_pose((x, y, z), YAW_NORTH)
-        self.barrel_z.append(backend.object_poses()["barrel"][0][2])
-
-
-YAW_NORTH = (0.7071068, 0.0, 0.0, 0.7071068)
-"""The drone's attitude at yaw 0 (facing north) as the bridge publishes it (FLU → ENU)."""
-
-
 def _mission_steps() -> dict:
     import yaml
 
     return yaml.safe_load(MISSION.read_text())
 
 
-def test_the_missions_whip_and_curl_grasp_the_barrel_and_it_rises_with_the_drone() -> None:
+# --- the grasp (whip_grasp) on simulated time: the drone's dynamics and the arm on one clock ----------
+def _grasp_step(**fields) -> dict:
+    """The mission file's whip_grasp step, with `fields` changed."""
+    step = next(s for s in _mission_steps()["steps"] if s.get("type") == "whip_grasp")
+    return {**step, **fields}
+
+
+def _run_grasp(step: dict, south_m: float, gust_m_s: float = 0.0, seed: int = 0, climb_m: float = 0.0):
+    """The step from a hover start `south_m` south of the handle (still air unless `gust_m_s`), then a
+    climb of `climb_m`. Returns (result, the step's measured values, the barrel's rise in the climb)."""
+    from spirob_fleet.device_config import load_device_file
+    from spirob_fleet.drone.dynamics import Multirotor
+    from spirob_fleet.drone.sim_time import SimTimeDrone
     from spirob_fleet.mission.engine import MissionEngine
+    from spirob_fleet.mission.local import LocalFleet
+    from spirob_fleet.mission.spec import MissionSpec, WhipGraspStep
+
+    raw = _mission_steps()
+    parsed = WhipGraspStep.model_validate(step)
+    barrel = next(o for o in raw["scene"]["drone_arm"] if o["kind"] == "barrel")
+    start = (barrel["position_m"][1] - south_m, 0.0, -(parsed.above_m + parsed.clear_m))
+    vehicle = Multirotor(seed=seed, gust_m_s=gust_m_s, position_noise_m=0.0 if gust_m_s == 0 else 0.02)
+    drone = SimTimeDrone(vehicle, start)
+    spec = MissionSpec.model_validate({**raw, "steps": [raw["steps"][0], step]})
+    arm = load_device_file(ROOT / "devices" / "drone_arm.yaml")
+    with LocalFleet([arm], vehicles={"drone": drone}) as fleet:
+        result = MissionEngine(spec, fleet, drones={"drone": drone}).run()
+        measured = result.records("whip_grasp")[0].measured
+        z0 = fleet.backends["drone_arm"].object_poses()["barrel"][0][2]
+        rise = 0.0
+        if climb_m > 0:
+            n, e, d = drone.target.position_ned_m
+            drone.set_position_target_ned(n, e, d - climb_m, 0.0)
+            fleet.sleep(climb_m / 0.5 + 3.0)
+            rise = fleet.backends["drone_arm"].object_poses()["barrel"][0][2] - z0
+    return result, measured, rise
+
+
+def test_a_barrel_out_of_reach_is_a_miss_the_cables_tell_and_the_next_whip_steps_toward_it() -> None:
+    """Invariant (not one trajectory): 0.40 m out the arm cannot touch the barrel; the cables must say
+    so (the curl packs as tight as the empty one measured in the clear), and the next hover point is
+    computed a step closer to the barrel's position."""
+    step = _grasp_step(standoff_m="0.40 m", attempts=2)
+    result, m, _ = _run_grasp(step, south_m=0.5)
+    assert result.outcome == "failure" and "not held after 2 whips" in result.reason
+    assert m["empty_curl_length_m"] < -0.1  # measured by the whip in the clear
+    first, second = m["attempts"]
+    for attempt in (first, second):
+        assert attempt["held"] is False and attempt["contact"] is False
+        assert attempt["sim_peak_contact_n"] == 0.0  # the scene agrees: nothing was touched
+        assert min(attempt["curl_length_m"]) < m["pack_length_m"]  # packed like the empty curl
+    assert second["offset_m"][0] == pytest.approx(first["offset_m"][0] - 0.02)
+    assert second["hover_ned_m"][0] == pytest.approx(first["hover_ned_m"][0] + 0.02, abs=1e-3)  # closer
+
+
+SEEDED_STARTS = (0.08, 0.15, 0.22, 0.29, 0.35)
+"""Hover starts spread over the benchmark's range (m south of the handle); still air."""
+
+
+@pytest.mark.parametrize("south_m", SEEDED_STARTS)
+def test_a_grasp_the_cables_call_held_lifts_the_barrel_with_the_drone(south_m: float) -> None:
+    """Invariant over hover starts: whichever whip catches (chaotic), when the cables call the barrel
+    held, it rises with the drone's climb (≥ 80 % of 0.5 m); when they call every whip a miss, the
+    step fails and says so. The rate of holds is measured by benchmarks/drone_grasp.py, not here."""
+    result, m, rise = _run_grasp(_grasp_step(attempts=3), south_m=south_m, climb_m=0.5)
+    assert m["attempts"], result.reason
+    assert all(a["held"] is False for a in m["attempts"][:-1])  # it stops at the first hold
+    if result.outcome == "success":
+        assert m["attempts"][-1]["held"] is True
+        assert m["attempts"][-1]["sim_contact_force_n"] > 0  # the scene: the arm presses on the barrel
+        assert rise > 0.8 * 0.5
+    else:
+        assert "not held" in result.reason or "moved" in result.reason
+
+
+def test_whip_grasp_needs_a_drone_link_and_distinct_cables() -> None:
+    from spirob_fleet.device_config import load_device_file
+    from spirob_fleet.mission.engine import MissionEngine
+    from spirob_fleet.mission.local import LocalFleet
     from spirob_fleet.mission.spec import MissionSpec
 
     raw = _mission_steps()
-    by_name = {s.get("name"): s for s in raw["steps"]}
-    n, e, d = by_name["creep to the hover point"]["position_ned_m"]
-    climb_m = d - min(s["position_ned_m"][2] for name, s in by_name.items()
-                      if name and name.startswith("climb with the barrel"))
-    # the arm's steps: the first activate and the grasp sequence without its drone steps (the mount
-    # holds the hover point here), which ends with the tightening
-    grasp = next(s for s in raw["steps"] if s.get("name") == "grasp the handle")  # a repeat over hover points
-    grasp = {**grasp, "steps": [s for s in grasp["steps"] if s["type"] != "drone"]}
-    assert grasp["steps"][-1]["name"] == "tighten the grasp"
-    arm_steps = [raw["steps"][0], grasp]
-    spec = MissionSpec.model_validate({**raw, "steps": arm_steps})
-    world = DroneMountFleet((e, n, -d), climb_m)
-    with world.fleet as fleet:
+    with LocalFleet([load_device_file(ROOT / "devices" / "drone_arm.yaml")]) as fleet:
+        spec = MissionSpec.model_validate({**raw, "steps": [raw["steps"][0], _grasp_step()]})
         result = MissionEngine(spec, fleet).run()
-        assert result.outcome == "success", result.reason
-        grasp = result.records("whip_curl")[-1].measured
-        assert grasp["held"] is True and grasp["contact_force_n"] > 0
-        on_ground = world.barrel_z[-1]
-        world.climb_from_s = fleet.now_s()
-        fleet.sleep(0.0)
-        for _ in range(int((climb_m / 0.4 + 1.0) / 0.01)):
-            fleet.sleep(0.01)
-    rise = world.barrel_z[-1] - on_ground
-    assert rise > 0.8 * climb_m  # the barrel went up with the drone, still in the arm
+    assert result.outcome == "failure" and "no link to the drone 'drone'" in result.reason
 
 
 # --- live: the flight ---------------------------------------------------------------------------------------
@@ -184,8 +208,7 @@ def live_fleet(tmp_path: Path, tcp_port: int, udp_port: int) -> Iterator[tuple[s
             _stop(proc)
 
 
-FLIGHT = ("arm the drone", "take off", "approach high", "descend beside the barrel",
-          "creep to the hover point", "hover")
+FLIGHT = ("arm the drone", "take off", "approach high", "descend to the hover start", "hover at the start")
 """The mission's steps flown live here; its grasp is covered on simulated time above (see the module doc)."""
 
 
@@ -217,7 +240,7 @@ def test_the_missions_flight_to_the_hover_point_live_with_the_arm_following(
     assert all(s["duration_s"] is not None and s["duration_s"] > 0 for s in saved["steps"][1:])
     hover = result.records("drone")[-1].measured
     assert hover["max_error_m"] < 0.3  # held beside the barrel
-    n, e, d = by_name["creep to the hover point"]["position_ned_m"]
+    n, e, d = by_name["descend to the hover start"]["position_ned_m"]
     assert abs(root[0] - e) < 0.3 and abs(root[1] - n) < 0.3  # the arm hangs under the drone (ENU)
     assert abs(root[2] - (-d)) < 0.3
     for record in result.records("drone"):

@@ -1,0 +1,188 @@
+"""The drone's hover-and-grasp chain on simulated time: hover, whip, grasp, climb 1 m, put down, release.
+
+Each trial is a fresh drone_arm (MuJoCo, devices/drone_arm.yaml) under the built-in vehicle's
+dynamics (drone/dynamics.py: its position controller, Ornstein-Uhlenbeck gusts and the estimator's
+wandering error) on one simulated clock (drone/sim_time.py, LocalFleet), with the barrel on a fixed
+pad. The trial is drawn from the run's seed, over the whole stated range:
+- the hover start: uniform 0.08–0.35 m south of the handle and ±0.10 m across it (the drone hovers
+  there, `clear_m` above the grasp height, when the step starts);
+- the drone's position estimate wanders with 2 cm (1σ) and the barrel's position is read through a
+  perception source with 2 cm (1σ) of fresh noise per reading;
+- gusts: the wind's 1σ uniform in 0–1 m/s;
+- the barrel's yaw ±20° about the mission's (its handle across the whip).
+The chain: the mission's `whip_grasp` step through the MissionEngine; then climb 1 m (the barrel must
+rise ≥ 0.8 m with it), lower it back onto the pad, release as the mission does (curl cables
+relaxed, the whip cable pulled) and climb away 0.5 m (the barrel must stay on the pad). A trial
+succeeds when every stage does.
+
+    .venv/bin/python benchmarks/drone_grasp.py                    # 50 trials, a fresh seed (printed)
+    .venv/bin/python benchmarks/drone_grasp.py --seed 7 --trials 20 --workers 2
+
+Prints each trial and the rate; writes benchmarks/results/drone_grasp.json with the versions.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+# benchmarks/logging.py (another benchmark) would shadow the standard library's `logging` module
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import os  # noqa: E402
+import secrets  # noqa: E402
+import time  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+MISSION = ROOT / "missions" / "drone_hover_grasp.yaml"
+RESULT = ROOT / "benchmarks" / "results" / "drone_grasp.json"
+ARM = "drone_arm"
+HANDLE_NORTH_M = 3.14
+"""The barrel's position in the mission's scene (north of the take-off point)."""
+
+
+def draw_trials(seed: int, n: int) -> list[dict[str, Any]]:
+    """The trials of one run, each from the run's seed (uniform over the stated ranges)."""
+    rng = np.random.default_rng(seed)
+    return [{"trial": i, "seed": int(rng.integers(2**31)),
+             "south_m": float(rng.uniform(0.08, 0.35)), "across_m": float(rng.uniform(-0.10, 0.10)),
+             "gust_m_s": float(rng.uniform(0.0, 1.0)), "barrel_yaw_deg": float(rng.uniform(-20.0, 20.0)),
+             "noise_m": 0.02} for i in range(n)]
+
+
+def _mission() -> tuple[dict[str, Any], dict[str, Any]]:
+    """The mission file's scene and its whip_grasp step (the benchmark flies the mission's own step)."""
+    import yaml
+
+    raw = yaml.safe_load(MISSION.read_text())
+    step = next(s for s in raw["steps"] if s.get("type") == "whip_grasp")
+    return raw, step
+
+
+def trial(job: dict[str, Any]) -> dict[str, Any]:
+    """One hover-and-grasp on simulated time; returns the outcome of every stage."""
+    from spirob_fleet.device_config import load_device_file
+    from spirob_fleet.drone.dynamics import Multirotor
+    from spirob_fleet.drone.sim_time import SimTimeDrone
+    from spirob_fleet.mission.engine import MissionEngine
+    from spirob_fleet.mission.local import LocalFleet
+    from spirob_fleet.mission.spec import MissionSpec, WhipGraspStep
+
+    raw, step = _mission()
+    step = {**step, "target_error_m": job["noise_m"]}  # the perception source below
+    rng = np.random.default_rng(job["seed"])
+    scene = [dict(o) for o in raw["scene"][ARM]]
+    barrel = next(o for o in scene if o["kind"] == "barrel")
+    yaw = math.radians(90.0 + job["barrel_yaw_deg"])
+    barrel["quat_wxyz"] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+    north, east, _ = barrel["position_m"][1], barrel["position_m"][0], barrel["position_m"][2]
+    parsed = WhipGraspStep.model_validate(step)
+    start = (north - job["south_m"], east + job["across_m"], -(parsed.above_m + parsed.clear_m))
+    vehicle = Multirotor(seed=job["seed"], gust_m_s=job["gust_m_s"], position_noise_m=job["noise_m"])
+    drone = SimTimeDrone(vehicle, start)
+
+    class Perceived(LocalFleet):
+        """The scene's poses as a camera gives them: each reading with fresh noise of `noise_m` (1σ)."""
+
+        def object_poses(self, device: str) -> dict[str, Any]:
+            poses = super().object_poses(device)
+            sigma = job["noise_m"]
+            return {k: (tuple(np.add(p, rng.normal(0.0, sigma, 3))), q) for k, (p, q) in poses.items()}
+
+    out: dict[str, Any] = {**job, "stage": "grasp"}
+    t0 = time.perf_counter()
+    spec = MissionSpec.model_validate({"name": "drone_grasp_trial", "scene": {ARM: scene},
+                                       "steps": [{"type": "activate", "devices": [ARM]}, step]})
+    with Perceived([load_device_file(ROOT / "devices" / f"{ARM}.yaml")], vehicles={"drone": drone}) as fleet:
+        result = MissionEngine(spec, fleet, drones={"drone": drone}).run()
+        grasp = result.records("whip_grasp")[0].measured
+        out["attempts"] = grasp.get("attempt_count")
+        out["grasp"] = result.outcome
+        out["reason"] = result.reason
+        out["empty_curl_length_m"] = grasp.get("empty_curl_length_m")
+        truth = fleet.backends[ARM]
+
+        def barrel_z() -> float:
+            return float(truth.object_poses()["barrel"][0][2])
+
+        def fly(dn: float, dd: float, settle_s: float = 1.0) -> None:
+            n, e, d = drone.target.position_ned_m
+            point = (n + dn, e, d + dd)
+            drone.set_position_target_ned(*point, 0.0)
+            for _ in range(3000):
+                fleet.sleep(0.01)
+                if math.dist(drone.state().position_ned_m, point) < 0.05:
+                    break
+            fleet.sleep(settle_s)
+
+        if result.outcome == "success":
+            z0 = barrel_z()
+            fly(0.0, -1.0)
+            out["climb_rise_m"] = round(barrel_z() - z0, 4)
+            if out["climb_rise_m"] < 0.8:
+                out["stage"] = "climb"
+            else:
+                fly(0.0, 1.0)  # put it down where it was
+                out["put_down_z_m"] = round(barrel_z(), 4)
+                fleet.set_cables(ARM, [{"cable": "c2", "mode": "relaxed"}, {"cable": "c3", "mode": "relaxed"},
+                                       {"cable": "c1", "mode": "position", "setpoint": -0.06}])
+                fleet.sleep(2.0)
+                fleet.safe(ARM, "relax")
+                fleet.sleep(1.0)
+                fly(0.0, -0.5)
+                out["after_release_z_m"] = round(barrel_z(), 4)
+                out["stage"] = "release" if abs(out["after_release_z_m"]) > 0.05 else "done"
+        out["sim_s"] = round(fleet.now_s(), 2)
+    out["success"] = out["stage"] == "done"
+    out["wall_s"] = round(time.perf_counter() - t0, 1)
+    keys = ("offset_m", "whip_error_m", "contact", "contact_curl_length_m", "held", "curl_length_m",
+            "sim_peak_contact_n")
+    out["whips"] = [{k: a.get(k) for k in keys}
+                    for a in grasp.get("attempts", [])]
+    return out
+
+
+def versions() -> dict[str, str]:
+    """The versions the figures were made with."""
+    from importlib.metadata import version
+
+    return {name: version(name) for name in ("mujoco", "numpy", "eclipse-zenoh", "rerun-sdk")}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seed", type=int, default=None, help="default: a fresh one (printed)")
+    parser.add_argument("--trials", type=int, default=50)
+    parser.add_argument("--workers", type=int, default=2, choices=(1, 2))
+    parser.add_argument("--out", type=Path, default=RESULT)
+    args = parser.parse_args(argv)
+    seed = secrets.randbits(32) if args.seed is None else args.seed
+    print(f"seed {seed}, {args.trials} trials, {args.workers} worker(s)", flush=True)
+    jobs = draw_trials(seed, args.trials)
+    results = []
+    with ProcessPoolExecutor(args.workers, initializer=os.nice, initargs=(10,)) as pool:
+        for r in pool.map(trial, jobs):
+            results.append(r)
+            print(f"  trial {r['trial']:2d}: south {r['south_m']:.3f} m across {r['across_m']:+.3f} m gust "
+                  f"{r['gust_m_s']:.2f} m/s yaw {r['barrel_yaw_deg']:+5.1f}° → {r['stage']:7s} "
+                  f"({r['attempts']} whips, rise {r.get('climb_rise_m')}, {r['wall_s']} s)", flush=True)
+    ok = sum(r["success"] for r in results)
+    rate = ok / max(1, len(results))
+    print(f"rate {ok}/{len(results)} = {100 * rate:.0f} % (seed {seed})")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"benchmark": "drone_grasp", "seed": seed, "trials": len(results),
+                                    "succeeded": ok, "rate": rate, "versions": versions(),
+                                    "results": results}, indent=1) + "\n")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

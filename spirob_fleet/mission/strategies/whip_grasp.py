@@ -1,0 +1,274 @@
+"""`whip_grasp`: the drone's hover-and-grasp (paper Fig. 5F) closed on what the arm's motors sense.
+
+One step flies the drone (through the link's non-blocking `set_position_target_ned`, so the real
+DroneLink and the simulated-time vehicle alike) and drives the 3-cable arm:
+
+1. *plan* — the hover point from where the target is now (`ctx.object_position`: the scene, or a
+   perception source; its 1σ error is `target_error_m`): `standoff_m` before it along the whip
+   (north at yaw 0) and `above_m` above it, plus the offset the last miss asked for;
+2. *approach* — fly to `clear_m` above the hover point (the arm clear of the target) while the
+   cables straighten, descend, and hang limp for `settle_s` of the arm's own clock, the drone within
+   `tolerance_m`;
+3. *whip* — the sawtooth's pull on the whip cable, its release, then the throw: the curl cables pull
+   with `throw_tension_n`;
+4. *contact* — sensed on the curl cables (current-controlled, so their tension is the setpoint and
+   their encoders tell the motion): winding in stops (speed ≥ 0) before the curl has packed to
+   `pack_fraction` of an empty curl: the arm is stopped by something. From that moment (not on a
+   timer) the throw's pull wraps the arm round it for `wrap_s`, then the grip (`grip_tension_n`)
+   tightens; with no contact the throw runs `curl_time_s`;
+5. *verdict* — after `grip_s`, held when every curl cable is still longer than `pack_fraction` of
+   the empty curl (an arm round a handle cannot pack tight); else a miss.
+6. *re-plan* — relax, rise by `clear_m`, and plan again from a fresh reading of the target (a miss
+   may have pushed it): no contact → a `step_m` toward the target (down to `min_standoff_m`, then the
+   sweep starts again from the far side); a contact that slipped (the arm met the barrel before
+   its handle) → half a step back. At most `attempts` whips; a target that moved more than
+   `MOVED_M` since the first reading (knocked away or over) ends the step.
+
+The empty curl's length comes from one whip in the clear (0.6 m south of the first hover point,
+raised by `clear_m`) unless `empty_curl_length_m` is given. Contact forces and the target's rise in
+the simulation are recorded per attempt as evidence only; the decisions use the cables alone.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from spirob_fleet.mission.behaviour import Behaviour, Status
+from spirob_fleet.mission.build import register_leaf
+from spirob_fleet.mission.context import MissionContext, MissionError
+from spirob_fleet.mission.port import cable_index
+from spirob_fleet.mission.strategies.lift_check import held_reference
+from spirob_fleet.mission.strategies.whip import RELEASE_S, STALL_WALL_S
+
+STALL_SPEED_M_S = 0.0
+"""A curl cable winding in (speed < 0) slower than this has stopped: the arm met something."""
+CALIBRATION_SOUTH_M = 0.6
+"""The empty curl is measured this far south of the first hover point (nothing within the arm's reach)."""
+SETTLE_WALL_S = 15.0
+"""A whip waits at most this long (mission time) for gusts to bring the drone within `tolerance_m`."""
+FLY_WALL_S = 60.0
+"""A flight leg that has not arrived in this much mission time fails the step."""
+MOVED_M = 0.3
+"""The target moved this far since the first reading: knocked away (or the reading is wrong)."""
+"""A flight leg that has not arrived in this much mission time fails the step."""
+
+
+class WhipGraspBehaviour(Behaviour):
+    """plan → approach → whip → contact → verdict → re-plan, for at most `attempts` whips."""
+
+    def start(self, ctx: MissionContext) -> None:
+        step = self.step
+        self.link = ctx.drones.get(step.drone)
+        if self.link is None:
+            raise MissionError(f"no link to the drone {step.drone!r}",
+                               hint="run the mission with the drone's device file in the devices folder")
+        ctx.drive(step.device)
+        names = ctx.fleet.cable_names(step.device)
+        try:
+            self.whip = cable_index(names, step.whip_cable)
+            self.curl = [cable_index(names, c) for c in step.curl_cables]
+        except KeyError as exc:
+            raise MissionError(f"{step.device}: {exc.args[0]}",
+                               hint="name the device's cables or their indices") from None
+        if self.whip in self.curl or len(set(self.curl)) != len(self.curl) or not self.curl:
+            raise MissionError(f"{step.device}: whip cable {step.whip_cable!r} and curl cables "
+                               f"{step.curl_cables} must be distinct", hint="e.g. whip_cable: c1, "
+                               "curl_cables: [c2, c3]")
+        if step.target.object is None:
+            raise MissionError("whip_grasp needs `target: {object: …}` (its position is read before each "
+                               "attempt)", hint="name the object in the scene or the perception source")
+        self.names = names
+        self.offset = [0.0, 0.0]  # standoff, height: what the misses asked for
+        self.first_seen: tuple[float, float, float] | None = None
+        self.attempt = 0
+        self.attempts: list[dict[str, Any]] = []
+        self.empty_m = step.empty_curl_length_m
+        self.measured.update(attempts=self.attempts)
+        self._plan(ctx, calibrate=self.empty_m is None)
+
+    # --- planning and flying ------------------------------------------------------------------
+    def _plan(self, ctx: MissionContext, calibrate: bool = False) -> None:
+        step = self.step
+        east, north, up = ctx.object_position(step.device, step.target.object)  # scene/perception: ENU
+        if self.first_seen is None:
+            self.first_seen = (east, north, up)
+        moved = math.dist(self.first_seen, (east, north, up))
+        if moved > MOVED_M:
+            raise MissionError(f"{step.target.object!r} moved {moved:.2f} m since the first whip (knocked "
+                               "away?)", hint="place it again and rerun the step")
+        standoff = step.standoff_m + self.offset[0]
+        self.hover = (north - standoff, east, -(up + step.above_m + self.offset[1]))
+        if calibrate:
+            self.hover = (self.hover[0] - CALIBRATION_SOUTH_M, east, self.hover[2] - step.clear_m)
+        self.calibrating = calibrate
+        self.seen = {"target_enu_m": [round(v, 4) for v in (east, north, up)],
+                     "hover_ned_m": [round(v, 4) for v in self.hover],
+                     "offset_m": [round(v, 4) for v in self.offset]}
+        n, e, d = self.hover
+        self._fly(ctx, (n, e, d - (0.0 if calibrate else step.clear_m)), "approach")
+        self._cables(ctx, [{"cable": self.names[i], "mode": "position", "setpoint": 0.0}
+                           for i in range(len(self.names))])
+
+    def _fly(self, ctx: MissionContext, point: tuple[float, float, float], phase: str) -> None:
+        self.link.set_position_target_ned(*point, 0.0)
+        self.leg = point
+        self._enter(ctx, phase)
+
+    def _there(self, tolerance_m: float) -> bool:
+        position = self.link.state().position_ned_m
+        return all(map(math.isfinite, position)) and math.dist(position, self.leg) <= tolerance_m
+
+    def _enter(self, ctx: MissionContext, phase: str) -> None:
+        self.phase = phase
+        self.phase_wall_s = ctx.now_s()
+        self.phase_device_s = ctx.fleet.state(self.step.device).stamp_s
+
+    def _cables(self, ctx: MissionContext, commands: list[dict[str, Any]]) -> None:
+        ctx.fleet.set_cables(self.step.device, commands)
+
+    def _relax(self, ctx: MissionContext, indices: list[int]) -> None:
+        self._cables(ctx, [{"cable": self.names[i], "mode": "relaxed", "setpoint": 0.0} for i in indices])
+
+    # --- the tick -----------------------------------------------------------------------------------
+    def update(self, ctx: MissionContext) -> Status:
+        step = self.step
+        state = ctx.fleet.state(step.device)
+        t = state.stamp_s - self.phase_device_s
+        waited = ctx.now_s() - self.phase_wall_s
+        if self.phase in ("approach", "descend") and waited > FLY_WALL_S:
+            return self.fail(f"the drone did not reach {self.leg} in {FLY_WALL_S:g} s ({self.phase})")
+        stalled = waited > STALL_WALL_S + SETTLE_WALL_S + step.settle_s
+        if self.phase not in ("approach", "descend") and stalled:
+            return self.fail(f"{step.device}'s clock covered {t:.2f} s of the {self.phase} phase in "
+                             f"{waited:.0f} s (no telemetry?)")
+        if self.phase == "approach":
+            if self._there(step.tolerance_m * 2):
+                if self.calibrating:
+                    self._relax(ctx, list(range(len(self.names))))
+                    self._enter(ctx, "settle")
+                else:
+                    self._fly(ctx, self.hover, "descend")
+            return Status.RUNNING
+        if self.phase == "descend":
+            if self._there(step.tolerance_m):
+                self._relax(ctx, list(range(len(self.names))))
+                self._enter(ctx, "settle")
+            return Status.RUNNING
+        if self.phase == "settle":  # the arm hangs limp settle_s, then the whip waits for the drone
+            there = self._there(step.tolerance_m * (3 if self.calibrating else 1))
+            if t >= step.settle_s and (there or waited > SETTLE_WALL_S):
+                self.peak_contact_n = 0.0
+                position = self.link.state().position_ned_m
+                self.seen["whip_from_ned_m"] = [round(v, 4) for v in position]
+                self.seen["whip_error_m"] = round(math.dist(position, self.leg), 4)
+                self._enter(ctx, "pull")
+            return Status.RUNNING
+        if self.phase == "pull":
+            fraction = min(1.0, t / step.whip_time_s)
+            self._cables(ctx, [{"cable": self.names[self.whip], "mode": "position",
+                                "setpoint": -step.whip_pull_m * fraction}])
+            if t >= step.whip_time_s:
+                self._relax(ctx, [self.whip])
+                self._enter(ctx, "release")
+            return Status.RUNNING
+        if self.phase == "release":
+            if t >= RELEASE_S:
+                self._curl(ctx, step.throw_tension_n)
+                self._enter(ctx, "throw")
+            return Status.RUNNING
+        self._evidence(ctx)
+        lengths = [state.cables[i].length_m for i in self.curl]
+        if self.phase == "throw":
+            speeds = [state.cables[i].speed_m_s for i in self.curl]
+            stopped = t > 0.05 and all(v >= STALL_SPEED_M_S for v in speeds)
+            if not self.calibrating and stopped and min(lengths) > self._pack_m():
+                self.seen["contact_s"] = round(t, 3)
+                self.seen["contact_curl_length_m"] = [round(v, 4) for v in lengths]
+                self._enter(ctx, "wrap")  # the throw's pull goes on round the handle from here
+            elif t >= step.curl_time_s:
+                if self.calibrating:
+                    return self._calibrated(ctx, lengths)
+                self._enter(ctx, "grip")  # no contact: the verdict still reads the cables
+            return Status.RUNNING
+        if self.phase == "wrap":
+            if t >= step.wrap_s:
+                self._curl(ctx, step.grip_tension_n)
+                self._enter(ctx, "grip")
+            return Status.RUNNING
+        if t < step.grip_s:  # grip
+            return Status.RUNNING
+        return self._verdict(ctx, lengths)
+
+    def _curl(self, ctx: MissionContext, tension_n: float) -> None:
+        self._cables(ctx, [{"cable": self.names[i], "mode": "force", "setpoint": tension_n}
+                           for i in self.curl])
+
+    def _pack_m(self) -> float:
+        return self.step.pack_fraction * (self.empty_m if self.empty_m is not None else -math.inf)
+
+    def _calibrated(self, ctx: MissionContext, lengths: list[float]) -> Status:
+        self.empty_m = sum(lengths) / len(lengths)
+        self.measured["empty_curl_length_m"] = round(self.empty_m, 4)
+        self._relax(ctx, list(range(len(self.names))))
+        self._plan(ctx)
+        return Status.RUNNING
+
+    def _verdict(self, ctx: MissionContext, lengths: list[float]) -> Status:
+        step = self.step
+        held = min(lengths) > self._pack_m()
+        self.attempt += 1
+        record = {**self.seen, "curl_length_m": [round(v, 4) for v in lengths], "held": held,
+                  "contact": "contact_s" in self.seen}
+        record.update(self._sim_evidence(ctx))
+        self.attempts.append(record)
+        self.measured.update(attempt_count=self.attempt, pack_length_m=round(self._pack_m(), 4))
+        if held:
+            held_reference(ctx, step.device, step.target.object)
+            return self.succeed(f"{step.target.object!r} held after {self.attempt} whip(s) "
+                                f"(curl stopped at {max(lengths):.3f} m, an empty one packs to "
+                                f"{self.empty_m:.3f} m)")
+        if self.attempt >= step.attempts:
+            return self.fail(f"{step.target.object!r} not held after {self.attempt} whips (every curl packed "
+                             f"as tight as an empty one)")
+        self._replan(record["contact"])
+        self._relax(ctx, list(range(len(self.names))))
+        self._plan(ctx)
+        return Status.RUNNING
+
+    def _replan(self, contact: bool) -> None:
+        """The next standoff from what the cables saw: no contact → a step toward the target (from
+        `min_standoff_m` back to the far side of the sweep); a contact that slipped (the arm met the
+        barrel before its handle) → half a step back."""
+        step = self.step
+        if contact:
+            self.offset[0] += step.step_m / 2
+            return
+        self.offset[0] -= step.step_m
+        if step.standoff_m + self.offset[0] < step.min_standoff_m:
+            self.offset[0] = max(2 * step.target_error_m, step.step_m)
+
+    # --- evidence (simulation only) -------------------------------------------------------------
+    def _evidence(self, ctx: MissionContext) -> None:
+        if not ctx.fleet.is_simulated(self.step.device):
+            return
+        name = ctx.scene_name(self.step.device, self.step.target.object)
+        self.peak_contact_n = max(self.peak_contact_n, ctx.fleet.contact_force_n(self.step.device, name))
+
+    def _sim_evidence(self, ctx: MissionContext) -> dict[str, Any]:
+        if not ctx.fleet.is_simulated(self.step.device):
+            return {}
+        name = ctx.scene_name(self.step.device, self.step.target.object)
+        return {"sim_contact_force_n": round(ctx.fleet.contact_force_n(self.step.device, name), 3),
+                "sim_peak_contact_n": round(self.peak_contact_n, 3)}
+
+    def resume(self, ctx: MissionContext) -> None:
+        """After a pause: plan the attempt again from where the target is now."""
+        self._relax(ctx, list(range(len(self.names))))
+        self._plan(ctx, calibrate=self.empty_m is None)
+
+    def stop(self, ctx: MissionContext) -> None:
+        """Leave the grip on when held (the object is in the arm); the engine's safe pass does the rest."""
+
+
+register_leaf("whip_grasp", WhipGraspBehaviour)
