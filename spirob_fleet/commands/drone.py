@@ -225,7 +225,7 @@ def _cmd_status(args: argparse.Namespace) -> int:
         )
         end = time.monotonic() + args.watch
         while True:
-            print(json.dumps(link.state().as_dict(), default=str), flush=True)
+            print(json.dumps(link.state().as_dict(), default=str, allow_nan=False), flush=True)
             if time.monotonic() >= end:
                 return 0
             time.sleep(1.0)
@@ -259,7 +259,7 @@ def _cmd_fly(args: argparse.Namespace) -> int:
                 link.rtl()
             elif verb == "wait":
                 time.sleep(float(values[0]))
-            print(json.dumps(link.state().as_dict(), default=str), flush=True)
+            print(json.dumps(link.state().as_dict(), default=str, allow_nan=False), flush=True)
     return 0
 
 

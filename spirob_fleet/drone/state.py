@@ -49,10 +49,20 @@ class VehicleState:
         return math.dist(self.position_ned_m, ned_m)
 
     def as_dict(self) -> dict[str, object]:
-        """Plain JSON-able fields (for `drone status`, logs)."""
-        out = {name: getattr(self, name) for name in self.__slots__}
-        out["yaw_deg"] = self.yaw_deg
+        """Plain JSON fields (for `drone status`, logs): a value not known yet (NaN, an infinite age) is
+        None, so the output is valid JSON (null), never NaN or Infinity."""
+        out = {name: _known(getattr(self, name)) for name in self.__slots__}
+        out["yaw_deg"] = _known(self.yaw_deg)
         return out
+
+
+def _known(value: object) -> object:
+    """None for a float that is not finite (unknown), tuples as lists with the same rule."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, tuple):
+        return [_known(v) for v in value]
+    return value
 
 
 @dataclass(frozen=True, slots=True)

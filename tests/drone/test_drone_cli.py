@@ -7,10 +7,24 @@ import json
 from spirob_fleet.cli import main
 
 
+def _not_json(name: str) -> None:
+    raise AssertionError(f"{name} is not JSON")
+
+
+def test_a_state_not_known_yet_prints_as_json_null() -> None:
+    from spirob_fleet.drone.state import VehicleState
+
+    text = json.dumps(VehicleState().as_dict(), allow_nan=False)  # raises on NaN or Infinity
+    state = json.loads(text)
+    assert state["position_ned_m"] == [None, None, None]
+    assert state["battery_v"] is None and state["heartbeat_age_s"] is None
+    assert state["velocity_ned_m_s"] == [0.0, 0.0, 0.0] and state["yaw_deg"] == 0.0
+
+
 def test_status_and_fly_against_the_sim(vehicle_sim, capsys):
     sim = vehicle_sim("--prearm-delay", "0.2", "--time-scale", "3", "--gcs-failsafe", "0")
     assert main(["drone", "status", "--url", sim.url, "--timeout", "20"]) == 0
-    state = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    state = json.loads(capsys.readouterr().out.strip().splitlines()[-1], parse_constant=_not_json)
     assert (
         state["autopilot"] == "ardupilot" and state["armed"] is False and state["landed_state"] == "on_ground"
     )

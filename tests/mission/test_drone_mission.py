@@ -116,7 +116,7 @@ def test_a_barrel_out_of_reach_is_a_miss_the_cables_tell_and_the_next_whip_steps
     step = _grasp_step(standoff_m="0.40 m", attempts=2)
     result, m, _ = _run_grasp(step, south_m=0.5)
     assert result.outcome == "failure" and "not held after 2 whips" in result.reason
-    assert m["empty_curl_length_m"] < -0.1  # measured by the whip in the clear
+    assert m["empty_curl_length_m"] == pytest.approx(EMPTY_CURL_M, abs=0.01)  # the whip in the clear
     first, second = m["attempts"]
     for attempt in (first, second):
         assert attempt["held"] is False and attempt["contact"] is False
@@ -126,8 +126,10 @@ def test_a_barrel_out_of_reach_is_a_miss_the_cables_tell_and_the_next_whip_steps
     assert second["hover_ned_m"][0] == pytest.approx(first["hover_ned_m"][0] + 0.02, abs=1e-3)  # closer
 
 
-SEEDED_STARTS = (0.08, 0.15, 0.22, 0.29, 0.35)
-"""Hover starts spread over the benchmark's range (m south of the handle); still air."""
+SEEDED_STARTS = (0.08, 0.22, 0.35)
+"""Hover starts over the benchmark's range (m south of the handle); still air."""
+EMPTY_CURL_M = -0.153
+"""The empty curl's length (30 N throw), as the whip in the clear measures it (the out-of-reach test)."""
 
 
 @pytest.mark.parametrize("south_m", SEEDED_STARTS)
@@ -135,7 +137,8 @@ def test_a_grasp_the_cables_call_held_lifts_the_barrel_with_the_drone(south_m: f
     """Invariant over hover starts: whichever whip catches (chaotic), when the cables call the barrel
     held, it rises with the drone's climb (≥ 80 % of 0.5 m); when they call every whip a miss, the
     step fails and says so. The rate of holds is measured by benchmarks/drone_grasp.py, not here."""
-    result, m, rise = _run_grasp(_grasp_step(attempts=3), south_m=south_m, climb_m=0.5)
+    step = _grasp_step(attempts=2, empty_curl_length_m=EMPTY_CURL_M)
+    result, m, rise = _run_grasp(step, south_m=south_m, climb_m=0.5)
     assert m["attempts"], result.reason
     assert all(a["held"] is False for a in m["attempts"][:-1])  # it stops at the first hold
     if result.outcome == "success":

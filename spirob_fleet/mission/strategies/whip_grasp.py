@@ -162,6 +162,9 @@ class WhipGraspBehaviour(Behaviour):
                 position = self.link.state().position_ned_m
                 self.seen["whip_from_ned_m"] = [round(v, 4) for v in position]
                 self.seen["whip_error_m"] = round(math.dist(position, self.leg), 4)
+                if ctx.fleet.is_simulated(step.device):  # evidence: how far the tip hangs off the base
+                    points = ctx.fleet.body_points(step.device)
+                    self.seen["sim_tip_off_base_m"] = [round(points[0][i] - points[-1][i], 4) for i in (0, 1)]
                 self._enter(ctx, "pull")
             return Status.RUNNING
         if self.phase == "pull":
