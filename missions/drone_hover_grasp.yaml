@@ -18,9 +18,9 @@
 # 3 of them (5 of 8 end to end), so it is not used here yet.
 # The arm's simulation uses pyramidal friction cones (devices/drone_arm.yaml; ~2x faster) and its
 # mount follows the drone's poses tick by tick on their own stamps (backends/mount_path.py).
-# The grasp is measured, not assumed: whip_curl says whether the arm presses on the barrel after the
-# curl and how far it lifted it; every drone step after it compares the barrel's rise with the arm's
-# base's rise in the simulation since the grasp (held_lift), and fails when the barrel stayed behind.
+# The grasp is measured, not assumed: whip_grasp tells a hold from a miss by the curl cables, and
+# check_lifted, after the climb, compares the barrel's rise with the arm's base's rise in the
+# simulation since the grasp (held_lift), and fails when the barrel stayed behind.
 name: drone_hover_grasp
 description: the drone hovers beside a barrel, the arm whips to its handle, curls, lifts and carries it
 # drone_arm's simulation has no floor (the drone stands on the ground with the arm hanging 1 m under
@@ -62,12 +62,13 @@ steps:
     # tip half-way up; on simulated time 55 N held it in a 0.4 m/s climb)
     grip_tension_n: 55 N
   # the climb in four go-tos of 0.31 m: one go-to of 1.24 m starts at 1.5 m/s (the position loop's
-  # gain 1.2/s), which shakes the barrel out of the arm; each stage checks the barrel rose with the
-  # drone (the step fails if it did not)
+  # gain 1.2/s), which shakes the barrel out of the arm
   - {type: drone, name: climb with the barrel 1, action: goto, position_ned_m: [3.0, 0.0, -1.37], tolerance_m: 0.1}
   - {type: drone, name: climb with the barrel 2, action: goto, position_ned_m: [3.0, 0.0, -1.68], tolerance_m: 0.1}
   - {type: drone, name: climb with the barrel 3, action: goto, position_ned_m: [3.0, 0.0, -1.99], tolerance_m: 0.1}
   - {type: drone, name: climb with the barrel 4, action: goto, position_ned_m: [3.0, 0.0, -2.3], tolerance_m: 0.15}
+  # the barrel must have risen with the arm's base since the grasp (in the arm's simulation)
+  - {type: check_lifted, name: the barrel rose with the drone, device: drone_arm, object: barrel}
   - {type: drone, name: hold up, action: hold, duration_s: 2.0, tolerance_m: 0.5}
   # put down 1.2 m inside the pad's south edge (at 0.6 m the barrel, on its side, rolled off it)
   - {type: drone, name: fly back, action: goto, position_ned_m: [2.2, 0.0, -2.3], tolerance_m: 0.3}

@@ -165,6 +165,14 @@ class DroneStep(StepBase):
         return self
 
 
+class CheckLiftedStep(StepBase):
+    """After a climb: the object a grasp found held rose with the arm (judged in its simulation)."""
+
+    type: Literal["check_lifted"] = "check_lifted"
+    device: DEVICE
+    object: str
+
+
 # --- strategies (the paper's Figures 3, 5 and 6) ------------------------------------------------------
 class Target(_Frozen):
     """Where the object is: a scene object by name, a position, or polar (p, α) in the arm's plane."""
@@ -350,6 +358,7 @@ Step = Annotated[
     | MoveMountStep
     | SceneStep
     | DroneStep
+    | CheckLiftedStep
     | OctopusGraspStep
     | CalibrateContactStep
     | WhipCurlStep

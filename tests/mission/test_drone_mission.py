@@ -22,7 +22,6 @@ from pathlib import Path
 import pytest
 
 from spirob_fleet.errors import SceneError
-from spirob_fleet.mission.strategies.lift_check import lift_evidence
 from spirob_fleet.sim.objects import parse_object, volume_m3
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -51,18 +50,6 @@ def test_barrel_in_a_simulation_stands_and_its_handle_is_on_top() -> None:
 def test_bad_barrel_spec_is_a_scene_error() -> None:
     with pytest.raises(SceneError, match="barrel"):
         parse_object({"kind": "barrel", "diameter_m": -0.2})
-
-
-# --- lift evidence --------------------------------------------------------------------------------------
-def test_lift_evidence_says_lifted_only_when_the_object_rose_with_the_drone() -> None:
-    z0 = {"arm/barrel": 0.0, "arm/ground": -0.025}
-    z1 = {"arm/barrel": 1.1, "arm/ground": -0.025}
-    out = lift_evidence(z0, z1, 1.0, 2.2)
-    assert out["drone_rise_m"] == pytest.approx(1.2)
-    assert out["lifted"] == {"arm/barrel": True, "arm/ground": False}
-    assert out["objects_rise_m"]["arm/barrel"] == pytest.approx(1.1)
-    assert "lifted" not in lift_evidence(z0, z1, 1.0, 1.05)  # no climb: nothing to judge
-    assert lift_evidence(z0, {"arm/barrel": 0.3}, 1.0, 2.2)["lifted"] == {"arm/barrel": False}
 
 
 def _mission_steps() -> dict:
@@ -234,6 +221,7 @@ def test_the_missions_flight_to_the_hover_point_live_with_the_arm_following(
         result = run_mission_live(spec, client, runs_dir=tmp_path / "runs", devices_dir=devices,
                                   preflight_timeout_s=30.0)
         root = client.command("drone_arm", "body_points")["value"][-1]  # the arm's base unit, hovering
+        barrel = client.command("drone_arm", "object_poses")["value"]["barrel"]
         land_spec = MissionSpec.model_validate({**raw, "scene": {}, "steps": [by_name["land"]]})
         land = run_mission_live(land_spec, client,
                                 runs_dir=tmp_path / "runs", devices_dir=devices, preflight_timeout_s=30.0)
@@ -246,7 +234,47 @@ def test_the_missions_flight_to_the_hover_point_live_with_the_arm_following(
     n, e, d = by_name["descend to the hover start"]["position_ned_m"]
     assert abs(root[0] - e) < 0.3 and abs(root[1] - n) < 0.3  # the arm hangs under the drone (ENU)
     assert abs(root[2] - (-d)) < 0.3
-    for record in result.records("drone"):
-        z0, z1 = record.measured["objects_z_m"]["drone_arm/barrel"]
-        assert abs(z0) < 0.01 and abs(z1) < 0.01  # the approach left the barrel standing
+    assert abs(barrel[0][2]) < 0.01  # the approach left the barrel standing on the pad
     assert land.outcome == "success", land.reason
+
+
+# --- check_lifted (its own step; the `drone` step is the DroneLink action alone) ---------------------------
+def test_the_drone_step_type_is_registered_once_and_check_lifted_is_its_own_step() -> None:
+    from spirob_fleet.mission.build import LEAVES, check_buildable
+    from spirob_fleet.mission.drone_step import DroneBehaviour
+    from spirob_fleet.mission.spec import load_mission
+
+    check_buildable(load_mission(MISSION).steps)  # imports every strategy module
+    assert LEAVES["drone"] is DroneBehaviour
+    assert "check_lifted" in LEAVES
+
+
+def test_check_lifted_fails_when_nothing_was_grasped_or_the_barrel_stayed_behind() -> None:
+    from spirob_fleet.device_config import load_device_file
+    from spirob_fleet.mission.engine import MissionEngine
+    from spirob_fleet.mission.local import LocalFleet
+    from spirob_fleet.mission.spec import MissionSpec
+
+    raw = _mission_steps()
+    check = {"type": "check_lifted", "device": "drone_arm", "object": "barrel"}
+    with LocalFleet([load_device_file(ROOT / "devices" / "drone_arm.yaml")]) as fleet:
+        fleet.backends["drone_arm"].set_mount_pose((0.0, 2.6, 1.41), (0.7071068, 0.0, 0.0, 0.7071068))
+        spec = MissionSpec.model_validate({**raw, "steps": [raw["steps"][0], check]})
+        engine = MissionEngine(spec, fleet)
+        result = engine.run()
+        assert result.outcome == "failure" and "is not held by drone_arm" in result.reason
+        # a grasp that "held" the barrel (recorded), then the arm's base climbs 0.5 m without it
+        from spirob_fleet.mission.strategies.lift_check import CheckLiftedBehaviour, held_reference
+
+        fleet.activate("drone_arm")
+        fleet.set_cables("drone_arm", [{"cable": "c2", "mode": "force", "setpoint": 5.0}])
+        held_reference(engine.ctx, "drone_arm", "barrel")
+        for k in range(50):
+            fleet.backends["drone_arm"].set_mount_pose((0.0, 2.6, 1.41 + 0.01 * (k + 1)),
+                                                       (0.7071068, 0.0, 0.0, 0.7071068))
+            fleet.sleep(0.02)
+        record = result.records("check_lifted")[0]
+        behaviour = CheckLiftedBehaviour(spec.steps[1], record)
+        behaviour.start(engine.ctx)
+        assert behaviour.update(engine.ctx).value == "failure"
+        assert "not lifted" in behaviour.message and record.measured["mount_rise_m"] > 0.4

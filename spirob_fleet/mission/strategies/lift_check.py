@@ -1,28 +1,16 @@
-"""Lift evidence on drone steps: the scene objects' heights before, during and after each drone action.
+"""The `check_lifted` step: did a held object go up with the arm? Judged in the arm's simulation.
 
-spec.py has no `check_lifted` step yet, so this reuses the `drone` step type: its behaviour is the
-DroneLink action of spirob_fleet.mission.drone_step, unchanged, plus measured values taken from the
-simulations of the mission's scene (nothing on hardware, where there is no ground truth):
-`objects_z_m` ({"device/object": [z at the start, z at the end]}), `objects_rise_m`, the drone's own
-`drone_rise_m` (from its telemetry), `lifted` ({"device/object": bool}: the object rose with the
-drone, by at least LIFTED_FRACTION of a climb of at least MIN_CLIMB_M), and `track`: samples every
-SAMPLE_S through the action of the drone's height (telemetry), each object's height and the arm's
-base height (its mount, in the simulation) with the simulation's own clock.
+A `whip_curl` or `whip_grasp` that finds its target held records it (`held_reference`), with the
+arm's base (mount) height and the object's height in the simulation then, in
+`ctx.variables[HELD_KEY]`. A later `check_lifted` (after the climb) waits until the arm's simulation
+has caught up with the device clock (it may run slower than real time: a curled arm holding a barrel
+needs ~1.5 CPU-s per simulated second; at most SYNC_WALL_S), then compares: once the base has risen
+at least MIN_CLIMB_M since the grasp, the object must have risen by at least LIFTED_FRACTION of it,
+else the step fails (it is no longer in the arm). An arm whose cables are all relaxed has let go.
+On hardware there is no scene to judge from: the step says so (`judged: false`) and succeeds.
 
-The arm's simulation may run slower than real time (a curled arm holding a barrel needs ~1.5 CPU-s
-per simulated second): it then lags the device clock and replays the drone's path later (see
-backends/sim.py). Waiting for it at every step does not converge (each wait adds lag the slower
-simulation must replay), so the steps wait only where the physics needs it: a `hold` (a hover to
-act from, e.g. before a whip) starts once the simulation has caught up with its start, and a descent
-ends once the simulation has reached the drone's arrival (so that a release after "lower the
-barrel" finds the barrel lowered there too). Each wait is at most SYNC_WALL_S.
-
-Whether a held object went up with the drone is judged on the simulation's own clock, with no
-waiting: a `whip_curl` that found its target held records it, with the arm's base (mount) height
-and the object's height in the simulation then, in `ctx.variables[HELD_KEY]`; at the end of every
-drone step, if the simulated mount has by then risen at least MIN_CLIMB_M above that reference,
-the object must have risen by at least LIFTED_FRACTION of it (`held_lift`), else the step *fails*
-(it is no longer in the arm). An arm whose cables are all relaxed has let go: not judged.
+This used to ride on the `drone` step by registering that step type a second time; it is its own
+step now, so the `drone` step stays the DroneLink action of spirob_fleet.mission.drone_step.
 """
 
 from __future__ import annotations
@@ -31,17 +19,14 @@ import time
 from typing import Any
 
 from spirob_fleet.errors import SpirobError
-from spirob_fleet.mission.behaviour import Status
+from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext
-from spirob_fleet.mission.drone_step import DroneBehaviour
 
 MIN_CLIMB_M = 0.2
-"""A drone action counts as a climb (and `lifted` is judged) when the drone rose at least this much …"""
+"""The rise of the arm's base since the grasp is a climb (and `lifted` is judged) from this much …"""
 LIFTED_FRACTION = 0.8
-"""… and an object is lifted with it when it rose by at least this fraction of the drone's climb."""
-SAMPLE_S = 0.25
-"""Wall time between two samples of the track."""
+"""… and the object is lifted with it when it rose by at least this fraction of that climb."""
 SYNC_WALL_S = 60.0
 """The longest wait for the arm's simulation to catch up."""
 HELD_KEY = "_held_objects"
@@ -72,35 +57,17 @@ def _by_device(ctx: MissionContext) -> dict[str, list[tuple[str, str]]]:
     return by_device
 
 
-def _drone_up_m(ctx: MissionContext, device: str) -> float | None:
-    link = ctx.drones.get(device)
-    if link is None:
-        return None
-    up = -float(link.state().position_ned_m[2])
-    return up if up == up else None  # NaN before the first position
-
-
 def _sim_sample(ctx: MissionContext, device: str) -> dict[str, Any]:
     """The arm's base height and clock in its simulation (empty if it cannot tell)."""
     out: dict[str, Any] = {}
     try:
         out["sim_s"] = round(float(ctx.fleet.state(device).stamp_s), 3)
-        points = _body_points(ctx, device)
-        if points is not None and len(points):
+        points = ctx.fleet.body_points(device)
+        if len(points):
             out["mount_z_m"] = round(float(points[-1][2]), 4)  # the arm's base unit, at its mount
     except (SpirobError, AttributeError, IndexError, TypeError):
         pass
     return out
-
-
-def _body_points(ctx: MissionContext, device: str) -> Any:
-    """The arm's unit positions in its simulation (tip first), through whichever fleet runs it (the
-    FleetPort has no body_points: the live fleet's client or the local fleet's backend)."""
-    client = getattr(ctx.fleet, "client", None)
-    if client is not None:
-        return client.command(device, "body_points")["value"]
-    backend = getattr(ctx.fleet, "backends", {}).get(device)
-    return None if backend is None else backend.body_points()
 
 
 def _device_now_s(ctx: MissionContext, device: str) -> float | None:
@@ -126,104 +93,36 @@ def _holds(ctx: MissionContext, device: str) -> bool:
     return any(getattr(m, "value", m) != "relaxed" for m in modes)
 
 
-class DroneLiftBehaviour(DroneBehaviour):
-    """The `drone` step's behaviour, met by the arm's simulation at its start and end, plus the scene
-    objects' heights through it; fails a climb that left a held object behind."""
+class CheckLiftedBehaviour(Behaviour):
+    """Wait for the arm's simulation to reach the device clock, then judge the held object's rise."""
 
     def start(self, ctx: MissionContext) -> None:
-        self._ctx_started = False
-        self._devices = sorted({device for device, _ in ctx.scene_names})
-        self._sync = self._sync_targets(ctx) if self._devices and self.step.action == "hold" else {}
-        self._sync_until = time.monotonic() + SYNC_WALL_S
-        self._track: list[dict[str, Any]] = []
-        self._end_sync: dict[str, float] | None = None
-        self._waited_s = {"start": 0.0, "end": 0.0}
-        self._wait_from = time.monotonic()
-        if not self._sync:
-            self._begin(ctx)
-
-    def _begin(self, ctx: MissionContext) -> None:
-        self._waited_s["start"] = round(time.monotonic() - self._wait_from, 3)
-        self._z0 = object_heights(ctx)
-        self._up0 = _drone_up_m(ctx, self.step.device)
-        self._t0 = time.monotonic()
-        self._next_sample = self._t0
-        self._ctx_started = True
-        super().start(ctx)
-
-    def _sync_targets(self, ctx: MissionContext) -> dict[str, float]:
-        """The device clock now, per simulated device that has one: where its simulation must get."""
-        out = {}
-        for device in self._devices:
-            now = _device_now_s(ctx, device)
-            if now is not None:
-                out[device] = now
-        return out
-
-    def _caught_up(self, ctx: MissionContext, targets: dict[str, float]) -> bool:
-        if time.monotonic() > self._sync_until:
-            return True
-        for device, target in targets.items():
-            try:
-                if float(ctx.fleet.state(device).stamp_s) < target:
-                    return False
-            except SpirobError:
-                continue
-        return True
-
-    def _sample(self, ctx: MissionContext) -> None:
-        now = time.monotonic()
-        if now < self._next_sample:
-            return
-        self._next_sample = now + SAMPLE_S
-        up = _drone_up_m(ctx, self.step.device)
-        sample: dict[str, Any] = {"t_s": round(now - self._t0, 3),
-                                  "drone_up_m": None if up is None else round(up, 4),
-                                  "objects_z_m": object_heights(ctx)}
-        for device in self._devices:
-            sample[device] = _sim_sample(ctx, device)
-        self._track.append(sample)
+        self._target_s = _device_now_s(ctx, self.step.device)
+        self._until = time.monotonic() + SYNC_WALL_S
 
     def update(self, ctx: MissionContext) -> Status:
-        if not self._ctx_started:
-            if not self._caught_up(ctx, self._sync):
-                return Status.RUNNING
-            self._begin(ctx)
-        if self._z0:
-            self._sample(ctx)
-        status = super().update(ctx)
-        if status is Status.RUNNING or not self._devices:
-            return status
-        up1 = _drone_up_m(ctx, self.step.device)
-        descended = self._up0 is not None and up1 is not None and self._up0 - up1 >= MIN_CLIMB_M
-        if status is Status.SUCCESS and descended:
-            if self._end_sync is None:
-                self._end_sync = self._sync_targets(ctx)
-                self._sync_until = time.monotonic() + SYNC_WALL_S
-                self._wait_from = time.monotonic()
-            if not self._caught_up(ctx, self._end_sync):
-                return Status.RUNNING
-            self._waited_s["end"] = round(time.monotonic() - self._wait_from, 3)
-        self.measured["sim_wait_s"] = self._waited_s
-        if not self._z0:
-            return status
-        self._next_sample = 0.0
-        self._sample(ctx)
-        evidence = lift_evidence(self._z0, object_heights(ctx), self._up0, up1)
-        evidence["track"] = self._track
-        held = held_lift(ctx, self._track[-1])
-        if held:
-            evidence["held_lift"] = held
-        self.measured.update(evidence)
-        if status is not Status.SUCCESS:
-            return status
-        dropped = [k for k, v in held.items() if v.get("lifted") is False]
-        if dropped:
-            text = ", ".join(f"{k} rose {held[k]['object_rise_m']:.3f} m" for k in dropped)
-            rise = held[dropped[0]]["mount_rise_m"]
-            return self.fail(f"the arm's base rose {rise:.3f} m in its simulation since the grasp but "
-                             f"{text} (not lifted: it is no longer in the arm)")
-        return status
+        step = self.step
+        waiting = self._target_s is not None and time.monotonic() < self._until
+        if waiting and float(ctx.fleet.state(step.device).stamp_s) < self._target_s:
+            return Status.RUNNING  # the arm's simulation has not reached the device clock yet
+        if not ctx.fleet.is_simulated(step.device):
+            return self.succeed("not judged: no scene on hardware", judged=False)
+        sample = {step.device: _sim_sample(ctx, step.device), "objects_z_m": object_heights(ctx)}
+        key = f"{step.device}/{step.object}"
+        held = held_lift(ctx, sample).get(key)
+        if held is None:
+            return self.fail(f"{step.object!r} is not held by {step.device} (no grasp found it held, "
+                             "or the arm let go)", judged=True)
+        self.measured.update(judged=True, **held)
+        if held["lifted"] is None:
+            return self.fail(f"the arm's base rose only {held['mount_rise_m']:.3f} m since the grasp "
+                             f"(less than {MIN_CLIMB_M} m): climb before checking")
+        if not held["lifted"]:
+            return self.fail(f"the arm's base rose {held['mount_rise_m']:.3f} m since the grasp but "
+                             f"{step.object!r} rose {held['object_rise_m']:.3f} m (not lifted: it is no "
+                             "longer in the arm)")
+        return self.succeed(f"{step.object!r} rose {held['object_rise_m']:.3f} m with the arm's base "
+                            f"({held['mount_rise_m']:.3f} m)")
 
 
 def held_reference(ctx: MissionContext, device: str, name: str) -> None:
@@ -252,21 +151,4 @@ def held_lift(ctx: MissionContext, sample: dict[str, Any]) -> dict[str, dict[str
     return out
 
 
-def lift_evidence(z0: dict[str, float], z1: dict[str, float], up0: float | None,
-                  up1: float | None) -> dict[str, Any]:
-    """Measured values from the objects' heights and the drone's height before and after an action."""
-    keys = [k for k in z0 if k in z1]
-    out: dict[str, Any] = {
-        "objects_z_m": {k: [z0[k], z1[k]] for k in keys},
-        "objects_rise_m": {k: round(z1[k] - z0[k], 4) for k in keys},
-    }
-    if up0 is None or up1 is None:
-        return out
-    climb = up1 - up0
-    out["drone_rise_m"] = round(climb, 4)
-    if climb >= MIN_CLIMB_M:
-        out["lifted"] = {k: z1[k] - z0[k] >= LIFTED_FRACTION * climb for k in keys}
-    return out
-
-
-register_leaf("drone", DroneLiftBehaviour)
+register_leaf("check_lifted", CheckLiftedBehaviour)
