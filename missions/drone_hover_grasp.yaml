@@ -23,6 +23,10 @@
 # simulation since the grasp (held_lift), and fails when the barrel stayed behind.
 name: drone_hover_grasp
 description: the drone hovers beside a barrel, the arm whips to its handle, curls, lifts and carries it
+# An abort holds the drone where it is (every in-flight go-to cancelled); a failed mission sends it home
+# (RTL) and waits for it to land, so that the next run finds it on the ground.
+on_abort: hold
+on_failure: rtl
 # drone_arm's simulation has no floor (the drone stands on the ground with the arm hanging 1 m under
 # it): a fixed ground pad from 1 m to 6 m north, 3 m wide, carries the barrel and, later, where it is
 # put down (wide, so that a barrel knocked over by a missed whip stays on it rather than falling away).

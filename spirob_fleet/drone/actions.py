@@ -50,6 +50,7 @@ class Actions:
     wait_for: Callable[..., VehicleState | None]
     set_setpoint: Callable[..., None]
     clock: Callable[[], float]
+    cancel: Callable[[], None]
 
     def _autopilot(self) -> Autopilot:
         return Autopilot(self.state().autopilot)
@@ -187,6 +188,19 @@ class Actions:
             args,
             f"the vehicle within {tolerance_m} m of {_fmt(point)}",
         )
+
+    def hold_here(self) -> VehicleState:
+        """Cancel what is in flight and hold where the vehicle is now: in guided a position setpoint
+        at its estimate, otherwise LOITER (ArduPilot) / AUTO.LOITER (PX4)."""
+        self.cancel()
+        s = self.state()
+        if s.armed and s.mode == "guided" and all(map(math.isfinite, s.position_ned_m)):
+            self.set_setpoint(POSITION_ONLY, (*s.position_ned_m, 0.0))
+            self._hold_point = tuple(s.position_ned_m)
+            return s
+        if s.armed:
+            return self.set_mode("loiter")
+        return s
 
     def hold(self, duration_s: float = 0.0, tolerance_m: float = 0.5, settle_s: float = 10.0) -> HoldReport:
         """Stop where it is (guided: a setpoint at the last go-to point or here; else LOITER), then check

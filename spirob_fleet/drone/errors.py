@@ -73,6 +73,13 @@ class UnknownMode(DroneError):
     """A mode name the autopilot does not have (e.g. 'offboard' asked of an unknown autopilot)."""
 
 
+class Cancelled(DroneError):
+    """A blocking call was cancelled while it waited on telemetry (`DroneLink.cancel()`).
+
+    Example: a mission aborted during a go-to: the go-to ends, the drone holds where the abort found it.
+    """
+
+
 class LinkLostError(DroneError):
     """The vehicle's heartbeat stopped while a call waited on it."""
 

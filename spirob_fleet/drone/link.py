@@ -23,6 +23,7 @@ from pymavlink import mavutil
 from spirob_fleet.drone.actions import Actions
 from spirob_fleet.drone.config import DroneSettings, LinkOptions
 from spirob_fleet.drone.errors import (
+    Cancelled,
     CommandDenied,
     DroneTimeout,
     LinkLostError,
@@ -67,6 +68,7 @@ class DroneLink(Actions, LinkLossHandling):
         self._lock = threading.RLock()
         self._send_lock = threading.Lock()
         self._changed = threading.Condition(self._lock)
+        self._generation = 0  # cancel() bumps it: every wait started before it ends with Cancelled
         self._state = VehicleState()
         self._last_hb_s: float | None = None
         self._last_pos_s: float | None = None
@@ -191,15 +193,30 @@ class DroneLink(Actions, LinkLossHandling):
                 self._changed.wait(min(left, 0.1))
         return self.state()
 
+    def cancel(self) -> None:
+        """End every call blocked on telemetry (a go-to, a hold, a take-off) with Cancelled; the
+        setpoint streaming goes on, so a guided vehicle keeps flying to its last target until told
+        otherwise (`hold_here`)."""
+        with self._changed:
+            self._generation += 1
+            self._changed.notify_all()
+
     def wait_for(
         self, predicate: Callable[[VehicleState], bool], timeout_s: float, raise_on_link_loss: bool = True
     ) -> VehicleState | None:
-        """The first state satisfying `predicate`, or None after timeout_s; LinkLostError on link loss."""
+        """The first state satisfying `predicate`, or None after timeout_s; LinkLostError on link loss,
+        Cancelled when `cancel()` is called meanwhile."""
         deadline = self.clock() + timeout_s
+        with self._lock:
+            generation = self._generation
         while True:
             s = self.state()
             if predicate(s):
                 return s
+            with self._lock:
+                if self._generation != generation:
+                    raise Cancelled("cancelled while waiting on telemetry", call="wait_for()",
+                                    hint="the mission was aborted, paused or timed out")
             if s.link_lost and raise_on_link_loss:
                 raise LinkLostError(
                     f"vehicle heartbeat lost ({s.heartbeat_age_s:.1f} s)",

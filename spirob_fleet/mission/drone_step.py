@@ -11,12 +11,19 @@ import math
 import threading
 from typing import Any
 
+from spirob_fleet.drone.errors import Cancelled
 from spirob_fleet.errors import SpirobError
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError, waypoint_ned_m
 
-DEFAULT_TIMEOUT_S = {"arm": 10.0, "takeoff": 60.0, "goto": 90.0, "yaw": 30.0, "land": 120.0, "rtl": 240.0}
+RESUMABLE = ("goto", "hold", "yaw")
+"""Actions a pause cancels (the drone holds) and a resume starts again; the others (arm, mode,
+take-off, land, RTL) are the autopilot's own sequences and finish while paused."""
+STOP_JOIN_S = 5.0
+"""How long an interrupted step waits for its cancelled call to return."""
+DEFAULT_TIMEOUT_S = {"mode": 5.0, "arm": 10.0, "takeoff": 60.0, "goto": 90.0, "yaw": 30.0, "land": 120.0,
+                     "rtl": 240.0}
 
 
 def _call(link: Any, step: Any, goto_ned_m: tuple[float, float, float] | None = None) -> dict[str, Any]:
@@ -26,6 +33,8 @@ def _call(link: Any, step: Any, goto_ned_m: tuple[float, float, float] | None = 
     if action == "arm":
         link.set_mode("guided")
         state = link.arm(timeout_s=timeout)
+    elif action == "mode":
+        state = link.set_mode(step.mode, timeout_s=timeout)
     elif action == "takeoff":
         state = link.takeoff(step.altitude_m, timeout_s=timeout)
     elif action == "goto":
@@ -91,6 +100,22 @@ class DroneBehaviour(Behaviour):
                 self.measured["mav_result"] = result
             return self.fail(exc.message)
         return self.succeed(f"{self.step.action} done", **(self.outcome or {}))
+
+    def resume(self, ctx: MissionContext) -> None:
+        """After a pause (the engine held the drone, which cancelled a go-to, hold or yaw): start the
+        action again from where the drone is."""
+        if self.step.action in RESUMABLE and isinstance(self.outcome, Cancelled):
+            self.start(ctx)
+
+    def stop(self, ctx: MissionContext) -> None:
+        """Interrupted (abort, timeout): end the call's wait, so no go-to thread outlives its step."""
+        done = getattr(self, "_done", None)
+        if done is None or done.is_set():
+            return
+        link = ctx.drones.get(self.step.device)
+        if link is not None:
+            link.cancel()
+        self._thread.join(timeout=STOP_JOIN_S)
 
 
 register_leaf("drone", DroneBehaviour)

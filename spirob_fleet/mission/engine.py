@@ -184,6 +184,7 @@ class MissionEngine:
             if outcome != "success":
                 guard.interrupt(self.ctx, "aborted")
                 self._make_safe()
+                self._make_drones_safe(self.spec.on_abort if outcome == "aborted" else self.spec.on_failure)
             self.fleet.release(*self.ctx.driven)
             result = MissionResult(
                 mission=self.spec.name,
@@ -229,6 +230,11 @@ class MissionEngine:
                 self.fleet.safe(device, "hold")
             except SpirobError as exc:
                 self.ctx.progress(f"{device}: hold refused: {exc.message}")
+        for name, link in self.ctx.drones.items():  # a go-to in flight is cancelled; resume restarts it
+            try:
+                link.hold_here()
+            except SpirobError as exc:
+                self.ctx.progress(f"drone {name}: hold refused: {exc.message}")
         while True:
             with self._lock:
                 if not self._paused or self._abort_reason or self._lost:
@@ -248,6 +254,22 @@ class MissionEngine:
             except SpirobError as exc:
                 self.root.measured.setdefault("safe_failed", {})[device] = exc.message
 
+    def _make_drones_safe(self, action: str) -> None:
+        """Every armed drone of the mission: cancel what is in flight, then the mission's action (hold
+        where it is, land, or RTL), without waiting for it to land (run_mission_live waits)."""
+        for name, link in sorted(self.ctx.drones.items()):
+            try:
+                if not link.state().armed:
+                    continue
+                if action == "hold":
+                    link.hold_here()
+                else:
+                    link.cancel()
+                    link.set_mode(action)
+                self.root.measured.setdefault("drones_made_safe", {})[name] = action
+            except SpirobError as exc:
+                self.root.measured.setdefault("safe_failed", {})[name] = exc.message
+
     def _header(self) -> dict[str, Any]:
         return {
             "source": self.source,
@@ -255,6 +277,7 @@ class MissionEngine:
             "devices": self.spec.devices(),
             "lost_devices": list(self._lost),
             "made_safe": self.root.measured.get("made_safe", []),
+            "drones_made_safe": self.root.measured.get("drones_made_safe", {}),
         }
 
     def _write(self, result: MissionResult) -> None:

@@ -26,9 +26,8 @@ from spirob_fleet.mission.spec import MissionSpec
 
 DRONE_LOG_HZ = 10.0
 RTL_AFTER_FAILURE_S = 240.0
-"""A mission that did not succeed sends its armed drones home (RTL) and waits this long for them to
-land and disarm, so that the next run finds them on the ground (a drone left hovering refuses the
-next take-off)."""
+"""A mission that did not succeed and whose `on_abort` / `on_failure` lands its drones or sends them
+home waits this long for them to disarm."""
 
 
 def drone_files(devices_dir: Path, names: list[str]) -> dict[str, Path]:
@@ -126,8 +125,8 @@ def run_mission_live(
         outcome = result.outcome
         return result
     finally:
-        if outcome != "success":
-            _send_home(links)
+        if outcome != "success" and spec_action(spec, outcome) != "hold":
+            _wait_landed(links)
         if control is not None:
             control.close()
         _stop_recordings(client, recording)
@@ -152,16 +151,21 @@ def _catch_up(client: Any, devices: list[str]) -> None:
                   file=sys.stderr)
 
 
-def _send_home(links: dict[str, Any]) -> None:
-    """RTL every armed drone and wait for it to land (a failed mission must not leave one hovering)."""
+def spec_action(spec: MissionSpec, outcome: str) -> str:
+    """The drones' action for a mission that ended with `outcome` (its `on_abort` or `on_failure`)."""
+    return spec.on_abort if outcome == "aborted" else spec.on_failure
+
+
+def _wait_landed(links: dict[str, Any]) -> None:
+    """The engine sent the drones to land or RTL: wait until they are disarmed, so that the next run
+    finds them on the ground (a drone left hovering refuses the next take-off)."""
     for name, link in links.items():
         try:
-            if not link.state().armed:
-                continue
-            print(f"note: {name} is still armed after the mission: returning to launch", file=sys.stderr)
-            link.rtl(timeout_s=RTL_AFTER_FAILURE_S)
+            if link.wait_for(lambda s: not s.armed, RTL_AFTER_FAILURE_S) is None:
+                print(f"warning: {name} still armed {RTL_AFTER_FAILURE_S:g} s after the mission",
+                      file=sys.stderr)
         except SpirobError as exc:
-            print(f"warning: {name} did not return to launch: {exc.message}", file=sys.stderr)
+            print(f"warning: {name}: {exc.message}", file=sys.stderr)
 
 
 def _session_of(client: Any) -> Any:

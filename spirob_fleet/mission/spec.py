@@ -143,7 +143,9 @@ class DroneStep(StepBase):
 
     type: Literal["drone"] = "drone"
     device: DEVICE = "drone"
-    action: Literal["arm", "takeoff", "goto", "hold", "yaw", "land", "rtl", "disarm"]
+    action: Literal["arm", "mode", "takeoff", "goto", "hold", "yaw", "land", "rtl", "disarm"]
+    mode: str | None = Field(None, description="mode: the flight mode by name (`guided` is ArduPilot GUIDED "
+                                               "and PX4 OFFBOARD; `loiter`, `land`, `rtl`, …)")
     altitude_m: Length | None = Field(None, gt=0)
     position_ned_m: tuple[Length, Length, Length] | None = None
     waypoint: str | None = Field(None, description="goto: a name from the mission's `waypoints` (or `${var}` "
@@ -159,7 +161,7 @@ class DroneStep(StepBase):
                 raise ValueError("drone action 'goto' needs one of `position_ned_m` or `waypoint`")
         elif self.waypoint is not None:
             raise ValueError(f"`waypoint` is for a goto, not for drone action {self.action!r}")
-        needs = {"takeoff": "altitude_m", "yaw": "yaw_rad"}.get(self.action)
+        needs = {"takeoff": "altitude_m", "yaw": "yaw_rad", "mode": "mode"}.get(self.action)
         if needs and getattr(self, needs) is None:
             raise ValueError(f"drone action {self.action!r} needs `{needs}`")
         return self
@@ -374,6 +376,10 @@ for _model in (Recovery, SequenceStep, ParallelStep, RepeatStep):
     _model.model_rebuild()
 
 
+DroneSafe = Literal["hold", "land", "rtl"]
+"""A drone's safe action: hold where it is (guided position hold, else loiter), land there, or RTL."""
+
+
 class ObjectWaypoint(_Frozen):
     """A waypoint `offset_ned_m` from where an object is when the go-to starts (its position from the
     device's scene, or a perception source), e.g. a hover point beside a barrel that a missed whip pushed."""
@@ -396,6 +402,10 @@ class MissionSpec(_Frozen):
         default_factory=dict, description="named local-NED positions (north, east, down; m) that drone "
                                           "go-tos name: fixed, or offset from a scene object"
     )
+    on_abort: DroneSafe = Field("hold", description="what the mission's drones do when it is aborted "
+                                                    "(every in-flight go-to is cancelled first)")
+    on_failure: DroneSafe = Field("hold", description="what the mission's drones do when it fails or a "
+                                                      "step times out")
     steps: list[Step] = Field(min_length=1)
 
     @model_validator(mode="after")
