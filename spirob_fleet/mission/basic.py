@@ -9,22 +9,34 @@ from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.context import MissionContext, MissionError
 from spirob_fleet.mission.port import cable_index, cable_reading
 
+HOLD_STALL_WALL_S = 20.0
+"""A cables hold fails when the device's clock lags the wall by more than this (no telemetry)."""
 POSITION_TOLERANCE_M = 0.005
 """A mount move is done when the mount has stopped within this distance of its target."""
 
 
 class CablesBehaviour(Behaviour):
-    """Send the settings, then hold for `hold_s`."""
+    """Send the settings, then hold for `hold_s` of the device's own clock (its telemetry's stamp: a
+    simulation slower than real time holds for its own hold_s, not the wall's)."""
 
     def start(self, ctx: MissionContext) -> None:
         ctx.drive(self.step.device)
         commands = [{"cable": s.cable, "mode": s.mode.value, "setpoint": s.setpoint} for s in self.step.set]
         ctx.fleet.set_cables(self.step.device, commands)
+        self._stamp0_s = float(ctx.fleet.state(self.step.device).stamp_s)
+        self._wall0_s = ctx.now_s()
 
-    resume = start  # after a pause (the devices held), send the settings again
+    resume = start  # after a pause (the devices held), send the settings again and hold afresh
 
     def update(self, ctx: MissionContext) -> Status:
-        return Status.SUCCESS if self.elapsed_s(ctx) >= self.step.hold_s else Status.RUNNING
+        held_s = float(ctx.fleet.state(self.step.device).stamp_s) - self._stamp0_s
+        if held_s >= self.step.hold_s:
+            return self.succeed(held_device_s=round(held_s, 3))
+        if ctx.now_s() - self._wall0_s > self.step.hold_s + HOLD_STALL_WALL_S:
+            waited_s = ctx.now_s() - self._wall0_s
+            return self.fail(f"{self.step.device}'s clock covered {held_s:.2f} s of the "
+                             f"{self.step.hold_s:g} s hold in {waited_s:.0f} s (no telemetry?)")
+        return Status.RUNNING
 
 
 class WaitBehaviour(Behaviour):

@@ -70,7 +70,7 @@ class CablesStep(StepBase):
     type: Literal["cables"] = "cables"
     device: DEVICE
     set: list[CableSetting] = Field(min_length=1)
-    hold_s: Duration = Field(0.0, ge=0)
+    hold_s: Duration = Field(0.0, ge=0, description="then hold this long on the device's clock")
 
 
 class Condition(_Frozen):
@@ -265,6 +265,7 @@ class WhipGraspStep(StepBase):
     curl_cables: list[str | int] = [1, 2]
     whip_pull_m: Length = Field(0.08, gt=0)
     whip_time_s: Duration = Field(0.35, gt=0)
+    release_s: Duration = Field(0.35, gt=0, description="from the whip's release to the throw (device time)")
     throw_tension_n: Force = Field(30.0, gt=0, description="the curl that throws the arm round the target")
     grip_tension_n: Force = Field(55.0, gt=0, description="the curl on contact, held through the climb")
     curl_time_s: Duration = Field(1.0, gt=0, description="the throw's longest time without contact")

@@ -39,7 +39,7 @@ from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError
 from spirob_fleet.mission.port import cable_index
 from spirob_fleet.mission.strategies.lift_check import held_reference
-from spirob_fleet.mission.strategies.whip import RELEASE_S, STALL_WALL_S
+from spirob_fleet.mission.strategies.whip import STALL_WALL_S
 
 STALL_SPEED_M_S = 0.0
 """A curl cable winding in (speed < 0) slower than this has stopped: the arm met something."""
@@ -176,7 +176,7 @@ class WhipGraspBehaviour(Behaviour):
                 self._enter(ctx, "release")
             return Status.RUNNING
         if self.phase == "release":
-            if t >= RELEASE_S:
+            if t >= step.release_s:
                 self._curl(ctx, step.throw_tension_n)
                 self._enter(ctx, "throw")
             return Status.RUNNING
