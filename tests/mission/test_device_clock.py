@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 from spirob_fleet.mission.engine import MissionEngine
@@ -15,7 +16,7 @@ class HalfSpeedFleet(LocalFleet):
 
     def state(self, device: str) -> Any:
         s = super().state(device)
-        return s.model_copy(update={"stamp_s": s.stamp_s / 2})
+        return replace(s, stamp_s=s.stamp_s / 2)
 
 
 def test_a_cables_hold_lasts_its_hold_s_on_the_devices_clock() -> None:
