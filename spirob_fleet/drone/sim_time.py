@@ -56,6 +56,31 @@ class SimTimeDrone:
         self.targets_sent += 1
         return point
 
+    def cancel(self) -> None:
+        """Nothing blocks on this vehicle (its callers poll `state`): nothing to cancel."""
+
+    def hold_here(self) -> VehicleState:
+        """Hold where the vehicle is now (its estimate), as DroneLink.hold_here in guided."""
+        s = self.state()
+        self.set_position_target_ned(*s.position_ned_m)
+        return s
+
+    def set_mode(self, name: str, timeout_s: float = 5.0) -> VehicleState:
+        """'land': descend to the ground where it is; 'rtl': fly home (the origin) and land there;
+        'loiter'/'guided': hold here (the modes a mission's on_abort / on_failure use)."""
+        del timeout_s
+        n, e, _ = self.state().position_ned_m
+        if name == "land":
+            self.set_position_target_ned(n, e, 0.0)
+        elif name == "rtl":
+            self.set_position_target_ned(0.0, 0.0, 0.0)
+        elif name in ("loiter", "guided"):
+            self.hold_here()
+        else:
+            raise InvalidArgument(f"mode {name!r} is not simulated here (land, rtl, loiter, guided)",
+                                  call=f"set_mode({name!r})", args=(name,))
+        return self.state()
+
     def advance(self, t_s: float) -> None:
         """Step the dynamics up to simulated time t_s."""
         while self.time_s + STEP_S <= t_s + 1e-9:
