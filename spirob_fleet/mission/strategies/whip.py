@@ -42,6 +42,23 @@ STALL_WALL_S = 20.0
 """The whip fails if the device's clock has not covered a phase in this much wall time (no telemetry)."""
 
 
+def whip_cables(ctx: MissionContext, step) -> tuple[list[str], int, list[int]]:
+    """The device's cable names and the indices of the step's whip cable and curl cables (distinct);
+    MissionError for a cable the device does not have."""
+    names = ctx.fleet.cable_names(step.device)
+    try:
+        whip = cable_index(names, step.whip_cable)
+        curl = [cable_index(names, c) for c in step.curl_cables]
+    except KeyError as exc:
+        raise MissionError(f"{step.device}: {exc.args[0]}",
+                           hint="name the device's cables or their indices") from None
+    if whip in curl or len(set(curl)) != len(curl) or not curl:
+        raise MissionError(f"{step.device}: whip cable {step.whip_cable!r} and curl cables "
+                           f"{step.curl_cables} must be distinct",
+                           hint="e.g. whip_cable: 0, curl_cables: [1, 2]")
+    return names, whip, curl
+
+
 class WhipCurlBehaviour(Behaviour):
     """`whip_curl`: pull → release → curl, open loop, on the step's cables."""
 
@@ -49,17 +66,8 @@ class WhipCurlBehaviour(Behaviour):
         step = self.step
         device = step.device
         ctx.drive(device)
-        names = ctx.fleet.cable_names(device)
-        try:
-            self.whip = cable_index(names, step.whip_cable)
-            self.curl = [cable_index(names, c) for c in step.curl_cables]
-        except KeyError as exc:
-            raise MissionError(f"{device}: {exc.args[0]}",
-                               hint="name the device's cables or their indices") from None
-        if self.whip in self.curl or len(set(self.curl)) != len(self.curl) or not self.curl:
-            raise MissionError(f"{device}: whip cable {step.whip_cable!r} and curl cables {step.curl_cables} "
-                               "must be distinct", hint="e.g. whip_cable: 0, curl_cables: [1, 2]")
-        self.names = names
+        self.names, self.whip, self.curl = whip_cables(ctx, step)
+        names = self.names
         start = self._target_position(ctx)
         self.target_z0 = None if start is None else start[2]
         if start is not None:  # where the target was when the whip began (a missed one may have moved it)

@@ -37,9 +37,8 @@ from typing import Any
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError
-from spirob_fleet.mission.port import cable_index
 from spirob_fleet.mission.strategies.lift_check import held_reference
-from spirob_fleet.mission.strategies.whip import STALL_WALL_S
+from spirob_fleet.mission.strategies.whip import STALL_WALL_S, whip_cables
 
 STALL_SPEED_M_S = 0.0
 """A curl cable winding in (speed < 0) slower than this has stopped: the arm met something."""
@@ -64,21 +63,10 @@ class WhipGraspBehaviour(Behaviour):
             raise MissionError(f"no link to the drone {step.drone!r}",
                                hint="run the mission with the drone's device file in the devices folder")
         ctx.drive(step.device)
-        names = ctx.fleet.cable_names(step.device)
-        try:
-            self.whip = cable_index(names, step.whip_cable)
-            self.curl = [cable_index(names, c) for c in step.curl_cables]
-        except KeyError as exc:
-            raise MissionError(f"{step.device}: {exc.args[0]}",
-                               hint="name the device's cables or their indices") from None
-        if self.whip in self.curl or len(set(self.curl)) != len(self.curl) or not self.curl:
-            raise MissionError(f"{step.device}: whip cable {step.whip_cable!r} and curl cables "
-                               f"{step.curl_cables} must be distinct", hint="e.g. whip_cable: c1, "
-                               "curl_cables: [c2, c3]")
+        self.names, self.whip, self.curl = whip_cables(ctx, step)
         if step.target.object is None:
             raise MissionError("whip_grasp needs `target: {object: …}` (its position is read before each "
                                "attempt)", hint="name the object in the scene or the perception source")
-        self.names = names
         self.offset = [0.0, 0.0]  # standoff, height: what the misses asked for
         self.first_seen: tuple[float, float, float] | None = None
         self.attempt = 0
