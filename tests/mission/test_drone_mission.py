@@ -158,6 +158,22 @@ def _free_port(kind: str) -> int:
         return s.getsockname()[1]
 
 
+def _wait_listening(port: int, timeout_s: float, log: Path) -> None:
+    """Block until something accepts TCP connections on 127.0.0.1:port (the router is up)."""
+    import socket
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.5):
+                return
+        except OSError:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"the zenoh router did not listen on tcp/127.0.0.1:{port} within "
+                                   f"{timeout_s:g} s; its log: {log.read_text()[-2000:]}") from None
+            time.sleep(0.1)
+
+
 def _stop(proc: subprocess.Popen) -> None:
     if proc.poll() is None:
         proc.terminate()
@@ -187,7 +203,7 @@ def live_fleet(tmp_path: Path, tcp_port: int, udp_port: int) -> Iterator[tuple[s
 
     try:
         start("router", "router", "--listen", endpoint)
-        time.sleep(0.5)
+        _wait_listening(tcp_port, 30.0, logs / "router.log")
         start("agent", "agent", str(devices / "drone_arm.yaml"), "--connect", endpoint)
         drone_args = ("--device", str(devices / "drone.yaml"), "--zenoh-connect", endpoint)
         start("vehicle", "drone", "sim", *drone_args)
