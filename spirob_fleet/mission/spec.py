@@ -70,7 +70,7 @@ class CablesStep(StepBase):
     type: Literal["cables"] = "cables"
     device: DEVICE
     set: list[CableSetting] = Field(min_length=1)
-    hold_s: Duration = Field(0.0, ge=0)
+    hold_s: Duration = Field(0.0, ge=0, description="then hold this long on the device's clock")
 
 
 class Condition(_Frozen):
@@ -148,7 +148,9 @@ class DroneStep(StepBase):
 
     type: Literal["drone"] = "drone"
     device: DEVICE = "drone"
-    action: Literal["arm", "takeoff", "goto", "hold", "yaw", "land", "rtl", "disarm"]
+    action: Literal["arm", "mode", "takeoff", "goto", "hold", "yaw", "land", "rtl", "disarm"]
+    mode: str | None = Field(None, description="mode: the flight mode by name (`guided` is ArduPilot GUIDED "
+                                               "and PX4 OFFBOARD; `loiter`, `land`, `rtl`, …)")
     altitude_m: Length | None = Field(None, gt=0)
     position_ned_m: tuple[Length, Length, Length] | None = None
     waypoint: str | None = Field(None, description="goto: a name from the mission's `waypoints` (or `${var}` "
@@ -164,10 +166,18 @@ class DroneStep(StepBase):
                 raise ValueError("drone action 'goto' needs one of `position_ned_m` or `waypoint`")
         elif self.waypoint is not None:
             raise ValueError(f"`waypoint` is for a goto, not for drone action {self.action!r}")
-        needs = {"takeoff": "altitude_m", "yaw": "yaw_rad"}.get(self.action)
+        needs = {"takeoff": "altitude_m", "yaw": "yaw_rad", "mode": "mode"}.get(self.action)
         if needs and getattr(self, needs) is None:
             raise ValueError(f"drone action {self.action!r} needs `{needs}`")
         return self
+
+
+class CheckLiftedStep(StepBase):
+    """After a climb: the object a grasp found held rose with the arm (judged in its simulation)."""
+
+    type: Literal["check_lifted"] = "check_lifted"
+    device: DEVICE
+    object: str
 
 
 # --- strategies (the paper's Figures 3, 5 and 6) ------------------------------------------------------
@@ -233,6 +243,43 @@ class WhipCurlStep(StepBase):
     curl_tension_n: Force = Field(30.0, gt=0)
     curl_time_s: Duration = Field(1.0, gt=0)
     target: Target | None = None
+
+
+class WhipGraspStep(StepBase):
+    """Drone + 3-cable arm, closed loop: hover points computed from the target's position, whip, curl
+    tightened on contact (sensed on the curl cables), a miss told from the cables, the next attempt
+    planned from what was seen (no contact: a step toward the target; a touch that slipped: back)."""
+
+    type: Literal["whip_grasp"] = "whip_grasp"
+    device: DEVICE
+    drone: DEVICE = "drone"
+    target: Target
+    target_error_m: Length = Field(0.02, ge=0, description="1σ error of the target's position source (scene: "
+                                                             "0; a camera: its error); sizes the sweep")
+    standoff_m: Length = Field(0.14, gt=0, description="hover this far before the target along the "
+                                                             "whip (north at yaw 0)")
+    above_m: Length = Field(1.06, gt=0, description="the arm's mount this high above the target's position")
+    min_standoff_m: Length = Field(0.12, gt=0, description="closer, the hanging arm would touch the target")
+    step_m: Length = Field(0.02, gt=0, description="the re-plan's step")
+    clear_m: Length = Field(0.35, gt=0, description="rise this much above the hover point between attempts")
+    attempts: int = Field(6, ge=1, le=50)
+    tolerance_m: Length = Field(0.03, gt=0, description="the drone within this of the hover point to whip")
+    settle_s: Duration = Field(1.5, ge=0, description="the arm hangs limp this long (device time) "
+                                                              "before a whip")
+    whip_cable: str | int = 0
+    curl_cables: list[str | int] = [1, 2]
+    whip_pull_m: Length = Field(0.08, gt=0)
+    whip_time_s: Duration = Field(0.35, gt=0)
+    release_s: Duration = Field(0.35, gt=0, description="from the whip's release to the throw (device time)")
+    throw_tension_n: Force = Field(30.0, gt=0, description="the curl that throws the arm round the target")
+    grip_tension_n: Force = Field(55.0, gt=0, description="the curl on contact, held through the climb")
+    curl_time_s: Duration = Field(1.0, gt=0, description="the throw's longest time without contact")
+    wrap_s: Duration = Field(0.6, gt=0, description="device time the throw's pull goes on after contact")
+    grip_s: Duration = Field(1.0, gt=0, description="device time the grip pulls before the verdict")
+    pack_fraction: float = Field(0.75, gt=0, lt=1, description="missed when the curl packs tighter than "
+                                                               "this fraction of an empty curl")
+    empty_curl_length_m: Length | None = Field(None, lt=0, description="default: measured by one whip in "
+                                                                       "the clear before the first attempt")
 
 
 class ArrayPickStep(StepBase):
@@ -319,9 +366,11 @@ Step = Annotated[
     | MoveMountStep
     | SceneStep
     | DroneStep
+    | CheckLiftedStep
     | OctopusGraspStep
     | CalibrateContactStep
     | WhipCurlStep
+    | WhipGraspStep
     | ArrayPickStep
     | SequenceStep
     | ParallelStep
@@ -331,6 +380,10 @@ Step = Annotated[
 
 for _model in (Recovery, SequenceStep, ParallelStep, RepeatStep):
     _model.model_rebuild()
+
+
+DroneSafe = Literal["hold", "land", "rtl"]
+"""A drone's safe action: hold where it is (guided position hold, else loiter), land there, or RTL."""
 
 
 class ObjectWaypoint(_Frozen):
@@ -355,6 +408,10 @@ class MissionSpec(_Frozen):
         default_factory=dict, description="named local-NED positions (north, east, down; m) that drone "
                                           "go-tos name: fixed, or offset from a scene object"
     )
+    on_abort: DroneSafe = Field("hold", description="what the mission's drones do when it is aborted "
+                                                    "(every in-flight go-to is cancelled first)")
+    on_failure: DroneSafe = Field("hold", description="what the mission's drones do when it fails or a "
+                                                      "step times out")
     steps: list[Step] = Field(min_length=1)
 
     @model_validator(mode="after")
