@@ -224,7 +224,15 @@ def test_the_missions_flight_to_the_hover_point_live_with_the_arm_following(
         time.sleep(1.0)  # the bridge's first poses (the drone on the ground) reach the arm
         result = run_mission_live(spec, client, runs_dir=tmp_path / "runs", devices_dir=devices,
                                   preflight_timeout_s=30.0)
-        root = client.command("drone_arm", "body_points")["value"][-1]  # the arm's base unit, hovering
+        # the arm's base unit, hovering: a simulation that lags real time (a loaded host) follows the
+        # drone's poses late, so wait (bounded) for it to arrive under the hover point
+        n, e, d = by_name["descend to the hover start"]["position_ned_m"]
+        deadline, root = time.monotonic() + 30.0, None
+        while root is None or (time.monotonic() < deadline
+                               and not (abs(root[0] - e) < 0.3 and abs(root[1] - n) < 0.3)):
+            if root is not None:
+                time.sleep(0.2)
+            root = client.command("drone_arm", "body_points")["value"][-1]
         barrel = client.command("drone_arm", "object_poses")["value"]["barrel"]
         land_spec = MissionSpec.model_validate({**raw, "scene": {}, "steps": [by_name["land"]]})
         land = run_mission_live(land_spec, client,
@@ -235,7 +243,6 @@ def test_the_missions_flight_to_the_hover_point_live_with_the_arm_following(
     assert all(s["duration_s"] is not None and s["duration_s"] > 0 for s in saved["steps"][1:])
     hover = result.records("drone")[-1].measured
     assert hover["max_error_m"] < 0.3  # held beside the barrel
-    n, e, d = by_name["descend to the hover start"]["position_ned_m"]
     assert abs(root[0] - e) < 0.3 and abs(root[1] - n) < 0.3  # the arm hangs under the drone (ENU)
     assert abs(root[2] - (-d)) < 0.3
     assert abs(barrel[0][2]) < 0.01  # the approach left the barrel standing on the pad
