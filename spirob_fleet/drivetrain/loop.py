@@ -47,6 +47,7 @@ class CableLoop:
     """Position/speed/force control of one cable; plain floats, no allocation per step."""
 
     __slots__ = (
+        "_bandwidth_rad_s",
         "_integral_n",
         "_ki_n_m",
         "_kp_n_s_m",
@@ -63,6 +64,7 @@ class CableLoop:
                  max_tension_n: float) -> None:
         self.gains = gains
         mass_kg = transmission.reflected_mass_kg
+        self._bandwidth_rad_s = gains.speed_bandwidth_rad_s
         self._kp_n_s_m = mass_kg * gains.speed_bandwidth_rad_s
         self._ki_n_m = self._kp_n_s_m * gains.speed_integral_rad_s
         self._kpos_1_s = gains.position_bandwidth_rad_s
@@ -105,8 +107,9 @@ class CableLoop:
                 speed_ref = setpoint
             error = speed_m_s - speed_ref  # paying out faster than asked → pull harder
             kp, ki = self._kp_n_s_m, self._ki_n_m
-            if self.gains.speed_bandwidth_rad_s * dt_s > MAX_BANDWIDTH_DT:  # a late tick
-                scale = MAX_BANDWIDTH_DT / (self.gains.speed_bandwidth_rad_s * dt_s)
+            reach = self._bandwidth_rad_s * dt_s
+            if reach > MAX_BANDWIDTH_DT:  # a late tick
+                scale = MAX_BANDWIDTH_DT / reach
                 kp, ki = kp * scale, ki * scale
             integral = self._integral_n + ki * error * dt_s
             integral = hi if integral > hi else lo if integral < lo else integral
