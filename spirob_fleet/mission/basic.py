@@ -7,6 +7,7 @@ from typing import Any
 
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.context import MissionContext, MissionError
+from spirob_fleet.mission.device_sync import DeviceSync
 from spirob_fleet.mission.port import cable_index, cable_reading
 
 HOLD_STALL_WALL_S = 20.0
@@ -17,18 +18,32 @@ POSITION_TOLERANCE_M = 0.005
 
 class CablesBehaviour(Behaviour):
     """Send the settings, then hold for `hold_s` of the device's own clock (its telemetry's stamp: a
-    simulation slower than real time holds for its own hold_s, not the wall's)."""
+    simulation slower than real time holds for its own hold_s, not the wall's). A lagging simulation
+    first catches up with the device clock (mission/device_sync.py): a release sent while it still
+    replays the drone's descent would drop the barrel in the air."""
 
     def start(self, ctx: MissionContext) -> None:
         ctx.drive(self.step.device)
+        self._sync = DeviceSync(ctx, self.step.device)
+        self._stamp0_s: float | None = None
+        self._send(ctx)
+
+    resume = start  # after a pause (the devices held), send the settings again and hold afresh
+
+    def _send(self, ctx: MissionContext) -> None:
+        if not self._sync.reached(ctx):
+            return
         commands = [{"cable": s.cable, "mode": s.mode.value, "setpoint": s.setpoint} for s in self.step.set]
         ctx.fleet.set_cables(self.step.device, commands)
         self._stamp0_s = float(ctx.fleet.state(self.step.device).stamp_s)
         self._wall0_s = ctx.now_s()
-
-    resume = start  # after a pause (the devices held), send the settings again and hold afresh
+        if self._sync.waited_s > 0:
+            self.measured["device_sync_s"] = round(self._sync.waited_s, 2)
 
     def update(self, ctx: MissionContext) -> Status:
+        if self._stamp0_s is None:
+            self._send(ctx)
+            return Status.RUNNING
         held_s = float(ctx.fleet.state(self.step.device).stamp_s) - self._stamp0_s
         if held_s >= self.step.hold_s:
             return self.succeed(held_device_s=round(held_s, 3))

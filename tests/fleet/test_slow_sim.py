@@ -101,3 +101,66 @@ def test_a_lagging_simulation_keeps_serving_and_its_watchdog_waits_for_the_clien
                          what="the simulation at the time of the last pose")
     base_z = fleet.command("drone_arm", "body_points")["value"][-1][2]
     assert base_z > base_z0 + 0.05
+
+
+class _DeviceClockAtStart:
+    """An observer: the device clock (the simulation's stamp plus its lag) when the named step starts."""
+
+    def __init__(self, client, step_name: str) -> None:
+        self.client, self.step_name = client, step_name
+        self.device_s = self.lag_s = None
+
+    def step_started(self, record) -> None:
+        if record.name == self.step_name:
+            reply = self.client.command("drone_arm", "state")
+            self.device_s, self.lag_s = reply["stamp_s"] + reply["sim_lag_s"], reply["sim_lag_s"]
+
+    def step_finished(self, record) -> None:
+        pass
+
+    def message(self, text: str) -> None:
+        pass
+
+
+def test_a_cables_step_acts_only_once_the_lagging_simulation_has_caught_up(slow_arm):
+    """A release sent while the simulation still replays the drone's descent would drop the barrel in
+    the air: the step's settings reach the arm at the device time the step started, not earlier in
+    the simulation's past (mission/device_sync.py)."""
+    from spirob_fleet.mission.engine import MissionEngine
+    from spirob_fleet.mission.port import LiveFleet
+    from tests.mission.conftest import mission
+
+    fleet = slow_arm
+    cables = ("c1", "c2", "c3")
+    spec = mission(
+        {"type": "activate", "devices": ["drone_arm"]},
+        {"type": "cables", "device": "drone_arm", "hold_s": 0.1,
+         "set": [{"cable": c, "mode": "position", "setpoint": 0.0} for c in cables]},
+        {"type": "wait", "duration_s": 3.0},  # the simulation falls behind the device clock
+        {"type": "cables", "name": "release", "device": "drone_arm", "hold_s": 0.1,
+         "set": [{"cable": c, "mode": "relaxed"} for c in cables]})
+    seen: list[tuple[float, tuple]] = []
+    stop = threading.Event()
+
+    def watch() -> None:  # every telemetry sample's stamp and modes, as the client receives them
+        while not stop.wait(0.002):
+            s = fleet.state("drone_arm")
+            if not seen or s.stamp_s != seen[-1][0]:
+                seen.append((s.stamp_s, tuple(getattr(m, "value", m) for m in s.modes)))
+
+    at_start = _DeviceClockAtStart(fleet, "release")
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
+    try:
+        result = MissionEngine(spec, LiveFleet(fleet), observers=[at_start]).run()
+    finally:
+        stop.set()
+        watcher.join()
+        fleet.release("drone_arm")
+    assert result.outcome == "success", result.reason
+    release = result.records("cables")[1]
+    assert at_start.lag_s > 0.2  # the premise: the simulation lagged when the step started
+    held = next(i for i, (_, modes) in enumerate(seen) if all(m == "position" for m in modes))
+    relaxed_since = next(t for t, modes in seen[held:] if all(m == "relaxed" for m in modes))
+    assert relaxed_since >= at_start.device_s  # the arm got the release only at the step's time
+    assert release.measured["device_sync_s"] > 0  # the step waited for it

@@ -4,7 +4,7 @@ A `whip_curl` or `whip_grasp` that finds its target held records it (`held_refer
 arm's base (mount) height and the object's height in the simulation then, in
 `ctx.variables[HELD_KEY]`. A later `check_lifted` (after the climb) waits until the arm's simulation
 has caught up with the device clock (it may run slower than real time: a curled arm holding a barrel
-needs ~1.5 CPU-s per simulated second; at most SYNC_WALL_S), then compares: once the base has risen
+needs ~1.5 CPU-s per simulated second; mission/device_sync.py), then compares: once the base has risen
 at least MIN_CLIMB_M since the grasp, the object must have risen by at least LIFTED_FRACTION of it,
 else the step fails (it is no longer in the arm). An arm whose cables are all relaxed has let go.
 On hardware there is no scene to judge from: the step says so (`judged: false`) and succeeds.
@@ -15,20 +15,18 @@ step now, so the `drone` step stays the DroneLink action of spirob_fleet.mission
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 from spirob_fleet.errors import SpirobError
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext
+from spirob_fleet.mission.device_sync import DeviceSync
 
 MIN_CLIMB_M = 0.2
 """The rise of the arm's base since the grasp is a climb (and `lifted` is judged) from this much …"""
 LIFTED_FRACTION = 0.8
 """… and the object is lifted with it when it rose by at least this fraction of that climb."""
-SYNC_WALL_S = 60.0
-"""The longest wait for the arm's simulation to catch up."""
 HELD_KEY = "_held_objects"
 """ctx.variables key: {"device/object": {"device", "mount_z_m", "object_z_m"}} of the objects a
 whip_curl holds, with the simulated heights when it found them held."""
@@ -70,20 +68,6 @@ def _sim_sample(ctx: MissionContext, device: str) -> dict[str, Any]:
     return out
 
 
-def _device_now_s(ctx: MissionContext, device: str) -> float | None:
-    """The device clock now, as the agent tells it (its simulation's stamp plus its lag); None when
-    the fleet has no lag to tell (in-process devices run on one simulated clock)."""
-    client = getattr(ctx.fleet, "client", None)
-    if client is None:
-        return None
-    try:
-        reply = client.command(device, "state")
-    except SpirobError:
-        return None
-    lag = reply.get("sim_lag_s")
-    return None if lag is None else float(reply["stamp_s"]) + float(lag)
-
-
 def _holds(ctx: MissionContext, device: str) -> bool:
     """The arm still pulls at least one cable (it has not let go)."""
     try:
@@ -97,14 +81,13 @@ class CheckLiftedBehaviour(Behaviour):
     """Wait for the arm's simulation to reach the device clock, then judge the held object's rise."""
 
     def start(self, ctx: MissionContext) -> None:
-        self._target_s = _device_now_s(ctx, self.step.device)
-        self._until = time.monotonic() + SYNC_WALL_S
+        self._sync = DeviceSync(ctx, self.step.device)
 
     def update(self, ctx: MissionContext) -> Status:
         step = self.step
-        waiting = self._target_s is not None and time.monotonic() < self._until
-        if waiting and float(ctx.fleet.state(step.device).stamp_s) < self._target_s:
+        if not self._sync.reached(ctx):
             return Status.RUNNING  # the arm's simulation has not reached the device clock yet
+        self.measured["device_sync_s"] = round(self._sync.waited_s, 2)
         if not ctx.fleet.is_simulated(step.device):
             return self.succeed("not judged: no scene on hardware", judged=False)
         sample = {step.device: _sim_sample(ctx, step.device), "objects_z_m": object_heights(ctx)}

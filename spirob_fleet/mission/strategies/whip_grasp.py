@@ -11,7 +11,9 @@ DroneLink and the simulated-time vehicle alike) and drives the 3-cable arm:
 2. *approach* — fly to `clear_m` above the hover point (the arm clear of the target) while the
    cables straighten and the target is read (at least MIN_READINGS times), descend, and hang limp
    for `settle_s` of the arm's own clock; the whip starts once the drone is within `tolerance_m` of
-   the hover point and within half of it along the whip, where the catch is ~3 cm deep;
+   the hover point and within half of it along the whip, where the catch is ~3 cm deep (and, on a
+   simulation slower than real time, once its clock has caught up with that moment: until then its
+   arm still hangs where the drone was; mission/device_sync.py);
 3. *whip* — the sawtooth's pull on the whip cable, its release, then the throw: the curl cables pull
    with `throw_tension_n`;
 4. *contact* — sensed on the curl cables (current-controlled, so their tension is the setpoint and
@@ -41,6 +43,7 @@ from typing import Any
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError
+from spirob_fleet.mission.device_sync import DeviceSync
 from spirob_fleet.mission.strategies.lift_check import held_reference
 from spirob_fleet.mission.strategies.whip import STALL_WALL_S, whip_cables
 from spirob_fleet.mission.strategies.whip_target import TargetEstimate
@@ -176,7 +179,7 @@ class WhipGraspBehaviour(Behaviour):
         if self.phase in ("approach", "descend") and waited > FLY_WALL_S:
             return self.fail(f"the drone did not reach {self.leg} in {FLY_WALL_S:g} s ({self.phase})")
         stalled = waited > STALL_WALL_S + SETTLE_WALL_S + step.settle_s
-        if self.phase not in ("approach", "descend") and stalled:
+        if self.phase not in ("approach", "descend", "sync") and stalled:
             return self.fail(f"{step.device}'s clock covered {t:.2f} s of the {self.phase} phase in "
                              f"{waited:.0f} s (no telemetry?)")
         if self.phase in ("approach", "settle") and self.estimate.due(ctx.now_s()):
@@ -203,16 +206,16 @@ class WhipGraspBehaviour(Behaviour):
         if self.phase == "settle":  # the arm hangs limp settle_s, then the whip waits for the drone
             there = self._there(step.tolerance_m * 3) if self.calibrating else self._steady()
             if t >= step.settle_s and (there or waited > SETTLE_WALL_S):
-                self.peak_contact_n = 0.0
                 position = self.link.state().position_ned_m
                 self.seen["whip_from_ned_m"] = [round(v, 4) for v in position]
                 self.seen["whip_error_m"] = round(math.dist(position, self.leg), 4)
-                self.seen["hang_length_m"] = [round(c.length_m, 4) for c in state.cables]
-                if ctx.fleet.is_simulated(step.device):  # evidence: how far the tip hangs off the base
-                    points = ctx.fleet.body_points(step.device)
-                    self.seen["sim_tip_off_base_m"] = [round(points[0][i] - points[-1][i], 4) for i in (0, 1)]
-                    self.seen["sim_base_enu_m"] = [round(v, 4) for v in points[-1]]
-                self._enter(ctx, "pull")
+                self.sync = DeviceSync(ctx, step.device)  # the whip acts on the arm where the drone is now
+                self.phase = "sync"
+            else:
+                return Status.RUNNING
+        if self.phase == "sync":
+            if self.sync.reached(ctx):
+                self._start_whip(ctx, ctx.fleet.state(step.device))
             return Status.RUNNING
         if self.phase == "pull":
             self.slow_since_s = None
@@ -257,6 +260,20 @@ class WhipGraspBehaviour(Behaviour):
         if t < step.grip_s:  # grip
             return Status.RUNNING
         return self._verdict(ctx, lengths)
+
+    def _start_whip(self, ctx: MissionContext, state: Any) -> None:
+        """The pull starts: what the arm hangs like now (in the simulation, once it has caught up
+        with where the drone was when it was steady)."""
+        step = self.step
+        self.peak_contact_n = 0.0
+        self.seen["hang_length_m"] = [round(c.length_m, 4) for c in state.cables]
+        if self.sync.target_s is not None:
+            self.seen["device_sync_s"] = round(self.sync.waited_s, 2)
+        if ctx.fleet.is_simulated(step.device):  # evidence: how far the tip hangs off the base
+            points = ctx.fleet.body_points(step.device)
+            self.seen["sim_tip_off_base_m"] = [round(points[0][i] - points[-1][i], 4) for i in (0, 1)]
+            self.seen["sim_base_enu_m"] = [round(v, 4) for v in points[-1]]
+        self._enter(ctx, "pull")
 
     def _curl(self, ctx: MissionContext, tension_n: float) -> None:
         self._cables(ctx, [{"cable": self.names[i], "mode": "force", "setpoint": tension_n}
