@@ -64,9 +64,13 @@ SIM_SLICE_S = 0.01
 """Simulated time a lagging simulation steps per tick, under the lock (10 motor ticks) …"""
 SIM_SLICE_BUDGET_S = 0.01
 """… in at most this much wall time (beyond it the slice ends early, after at least one motor tick)."""
-SIM_MAX_LAG_S = 120.0
+SIM_MAX_LAG_S = 600.0
 """How far a lagging simulation may fall behind before its clock skips ahead: it replays its mount's
-path faithfully, later, and missions wait for it (see mission/strategies/lift_check.py)."""
+path faithfully, later, and missions wait for it (mission/device_sync.py). A skip teleports the mount
+(whatever the arm holds is shaken loose), so the cap is set by the longest mission, not by patience:
+live on this 2-core host drone_arm's simulation runs at ~0.4-0.65x real time: a hover-and-grasp that
+held at its first whip was 47 s behind when its climb ended (check_lifted then waited 73 s for it),
+and the next run, whipping more often, reached the old 120 s cap and skipped (issue #14). The mount's path costs ~100 bytes a pose (30 Hz: ~2 MB at the cap)."""
 LAG_REPORT_S = 0.25
 """A `sim_lag` event when the simulation falls this far behind the device clock …"""
 LAG_CLEARED_S = 0.05

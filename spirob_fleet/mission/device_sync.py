@@ -20,9 +20,9 @@ from __future__ import annotations
 from spirob_fleet.errors import SpirobError
 from spirob_fleet.mission.context import MissionContext, MissionError
 
-SYNC_WALL_S = 150.0
-"""The longest wait (mission time) for a simulation to catch up: above the agent's SIM_MAX_LAG_S
-(120 s), beyond which the agent skips the simulation's clock ahead anyway."""
+SYNC_WALL_S = 1200.0
+"""The longest wait (mission time) for a simulation to catch up: a simulation at half real time
+needs twice its lag, and the agent lets it lag SIM_MAX_LAG_S (600 s) before it skips ahead."""
 STILL_WALL_S = 5.0
 """A device clock that has not moved for this long (mission time) is not lagging: it is silent."""
 
