@@ -13,7 +13,11 @@
 # drawn over 0.08-0.35 m south and ±0.10 m across, 2 cm noise, gusts ≤ 1 m/s, yaw ±20°): 20 of 21 trials end
 # to end on fresh seed 1181246387 (1-5 whips; the one failure: a slipped curl dragged the barrel
 # 0.36 m and the step ended on MOVED_M)
-# (the earlier list of hover points 1 cm apart is gone). Not yet measured live since this change.
+# (the earlier list of hover points 1 cm apart is gone). Live (`spirob-fleet up --only devices/drone.yaml
+# devices/drone_arm.yaml`, then this mission, 10 runs in a row, 17 Dec 2026): 10/10, 1-4 whips, the barrel
+# rose 1.07-1.11 m with the arm's base, 92-486 s a run: the arm's simulation runs at ~0.4-0.65x real time
+# here, and the whip, the release and the lift check wait for it to reach the drone's time
+# (spirob_fleet/mission/device_sync.py).
 # The arm's simulation uses pyramidal friction cones (devices/drone_arm.yaml; ~2x faster) and its
 # mount follows the drone's poses tick by tick on their own stamps (backends/mount_path.py).
 # The grasp is measured, not assumed: whip_grasp tells a hold from a miss by the curl cables, and

@@ -70,7 +70,8 @@ path faithfully, later, and missions wait for it (mission/device_sync.py). A ski
 (whatever the arm holds is shaken loose), so the cap is set by the longest mission, not by patience:
 live on this 2-core host drone_arm's simulation runs at ~0.4-0.65x real time: a hover-and-grasp that
 held at its first whip was 47 s behind when its climb ended (check_lifted then waited 73 s for it),
-and the next run, whipping more often, reached the old 120 s cap and skipped (issue #14). The mount's path costs ~100 bytes a pose (30 Hz: ~2 MB at the cap)."""
+and the next run, whipping more often, reached the old 120 s cap and skipped (issue #14). The mount's
+path keeps what is not replayed yet: at 30 poses a second, 18 000 poses (a few MB) at the cap."""
 LAG_REPORT_S = 0.25
 """A `sim_lag` event when the simulation falls this far behind the device clock …"""
 LAG_CLEARED_S = 0.05
