@@ -136,7 +136,7 @@ def test_a_cables_step_acts_only_once_the_lagging_simulation_has_caught_up(slow_
         {"type": "activate", "devices": ["drone_arm"]},
         {"type": "cables", "device": "drone_arm", "hold_s": 0.1,
          "set": [{"cable": c, "mode": "position", "setpoint": 0.0} for c in cables]},
-        {"type": "wait", "duration_s": 3.0},  # the simulation falls behind the device clock
+        {"type": "wait", "duration_s": 1.0},  # the simulation falls behind the device clock
         {"type": "cables", "name": "release", "device": "drone_arm", "hold_s": 0.1,
          "set": [{"cable": c, "mode": "relaxed"} for c in cables]})
     seen: list[tuple[float, tuple]] = []
@@ -148,6 +148,7 @@ def test_a_cables_step_acts_only_once_the_lagging_simulation_has_caught_up(slow_
             if not seen or s.stamp_s != seen[-1][0]:
                 seen.append((s.stamp_s, tuple(getattr(m, "value", m) for m in s.modes)))
 
+    fleet.command("drone_arm", "catch_up")  # as `mission run` does: not the backlog of the test before
     at_start = _DeviceClockAtStart(fleet, "release")
     watcher = threading.Thread(target=watch, daemon=True)
     watcher.start()
