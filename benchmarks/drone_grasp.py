@@ -17,6 +17,7 @@ succeeds when every stage does.
 
     .venv/bin/python benchmarks/drone_grasp.py                    # 50 trials, a fresh seed (printed)
     .venv/bin/python benchmarks/drone_grasp.py --seed 7 --trials 20 --workers 2
+    .venv/bin/python benchmarks/drone_grasp.py --seed 7 --trials 20 --first 12   # its trials 12-19 only
 
 Prints each trial and the rate; writes benchmarks/results/drone_grasp.json with the versions.
 """
@@ -186,11 +187,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=None, help="default: a fresh one (printed)")
     parser.add_argument("--trials", type=int, default=50)
     parser.add_argument("--workers", type=int, default=2, choices=(1, 2))
+    parser.add_argument("--first", type=int, default=0,
+                        help="run the seed's trials from this one on (the rest of a run split across "
+                             "processes or hosts: each trial is drawn from the seed, not from the order)")
     parser.add_argument("--out", type=Path, default=RESULT)
     args = parser.parse_args(argv)
+    if not 0 <= args.first < args.trials:
+        parser.error(f"--first must be in 0…{args.trials - 1} (--trials is {args.trials})")
     seed = secrets.randbits(32) if args.seed is None else args.seed
-    print(f"seed {seed}, {args.trials} trials, {args.workers} worker(s)", flush=True)
-    jobs = draw_trials(seed, args.trials)
+    print(f"seed {seed}, trials {args.first}–{args.trials - 1}, {args.workers} worker(s)", flush=True)
+    jobs = draw_trials(seed, args.trials)[args.first:]
     results: list[dict[str, Any]] = []
     with ProcessPoolExecutor(args.workers, initializer=os.nice, initargs=(10,)) as pool:
         for r in pool.map(trial, jobs):
