@@ -10,9 +10,8 @@
 # handle and 1.06 m above the barrel's base, where the whip's catch was measured. The barrel's
 # handle bar lies east-west, across the whip.
 # Status (17 Dec 2026, benchmarks/drone_grasp.py, the whole chain on simulated time from hover starts
-# drawn over 0.08-0.35 m south and ±0.10 m across, 2 cm noise, gusts ≤ 1 m/s, yaw ±20°): 20 of 21 trials end
-# to end on fresh seed 1181246387 (1-5 whips; the one failure: a slipped curl dragged the barrel
-# 0.36 m and the step ended on MOVED_M)
+# drawn over 0.08-0.35 m south and ±0.10 m across, 2 cm noise, gusts ≤ 1 m/s, yaw ±20°): 46/50 on fresh
+# seed 3843237551 (mujoco 4.1.0) and 41/50 on fresh seed 3746513909 (mujoco 4.0.1); successes took 1-7 whips
 # (the earlier list of hover points 1 cm apart is gone). Live (`spirob-fleet up --only devices/drone.yaml
 # devices/drone_arm.yaml`, then this mission, 10 runs in a row, 17 Dec 2026): 10/10, 1-4 whips, the barrel
 # rose 1.07-1.11 m with the arm's base, 92-486 s a run: the arm's simulation runs at ~0.4-0.65x real time
