@@ -10,14 +10,13 @@ still hanging where the drone was seconds ago. Measured (issue #14, live `up` on
 the drone_arm simulation ran at ~0.65× real time even idle, and the first five of a mission's 8
 whips started with the simulated mount 0.36–0.60 m short of the hover point, still on the descent.
 
-`DeviceSync` takes the device clock's time when it starts and is reached once the device's
-telemetry stamps get there. On hardware, and for in-process devices on one simulated clock, there is
-no lag to tell, and it is reached at once.
+`DeviceSync` takes the device clock's time (`FleetPort.device_clock_s`) when it starts and is
+reached once the device's telemetry stamps get there. On hardware, and for in-process devices on one
+simulated clock, there is no lag to tell, and it is reached at once.
 """
 
 from __future__ import annotations
 
-from spirob_fleet.errors import SpirobError
 from spirob_fleet.mission.context import MissionContext, MissionError
 
 SYNC_WALL_S = 1200.0
@@ -27,27 +26,13 @@ STILL_WALL_S = 5.0
 """A device clock that has not moved for this long (mission time) is not lagging: it is silent."""
 
 
-def device_now_s(ctx: MissionContext, device: str) -> float | None:
-    """The device clock now, as the agent tells it (its simulation's stamp plus its lag). None when
-    there is no lag to tell: hardware, or in-process devices on one simulated clock."""
-    client = getattr(ctx.fleet, "client", None)
-    if client is None:
-        return None
-    try:
-        reply = client.command(device, "state")
-    except SpirobError:
-        return None
-    lag = reply.get("sim_lag_s")
-    return None if lag is None else float(reply["stamp_s"]) + float(lag)
-
-
 class DeviceSync:
     """Reached once `device`'s telemetry is stamped at or after the device clock of the moment it
     was made."""
 
     def __init__(self, ctx: MissionContext, device: str) -> None:
         self.device = device
-        self.target_s = device_now_s(ctx, device)
+        self.target_s = ctx.fleet.device_clock_s(device)
         self.started_s = ctx.now_s()
         self.waited_s = 0.0
         """Mission time spent waiting so far."""

@@ -116,6 +116,11 @@ class LocalFleet:
         self._backend(device)
         return self.latest[device]
 
+    def device_clock_s(self, device: str) -> float | None:
+        """None: every backend here steps on the one simulated clock, so none lags behind it."""
+        self._backend(device)
+        return None
+
     def cable_names(self, device: str) -> list[str]:
         return [c.name for c in self.configs[device].cables]
 

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 from spirob_fleet.cable.models import CableMode, GroupState
+from spirob_fleet.errors import SpirobError
 
 
 class FleetPort(Protocol):
@@ -24,6 +25,12 @@ class FleetPort(Protocol):
     def devices(self) -> list[str]: ...
 
     def state(self, device: str) -> Any: ...
+
+    def device_clock_s(self, device: str) -> float | None:
+        """The device's clock now, where its simulation may lag behind it (the agent's telemetry
+        stamp plus its `sim_lag_s`); None where there is no lag to tell: hardware, or in-process
+        devices on one simulated clock (mission/device_sync.py)."""
+        ...
 
     def cable_names(self, device: str) -> list[str]: ...
 
@@ -95,6 +102,14 @@ class LiveFleet:
 
     def state(self, device: str) -> Any:
         return self.client.state(device)
+
+    def device_clock_s(self, device: str) -> float | None:
+        try:
+            reply = self.client.command(device, "state")
+        except SpirobError:
+            return None
+        lag = reply.get("sim_lag_s")
+        return None if lag is None else float(reply["stamp_s"]) + float(lag)
 
     def _info(self, device: str) -> dict[str, Any]:
         if device not in self._infos:
