@@ -11,9 +11,10 @@ pad. The trial is drawn from the run's seed, over the whole stated range:
 - gusts: the wind's 1σ uniform in 0–1 m/s;
 - the barrel's yaw ±20° about the mission's (its handle across the whip).
 The chain: the mission's `whip_grasp` step through the MissionEngine; then climb 1 m (the barrel must
-rise ≥ 0.8 m with it), lower it back onto the pad, release as the mission does (curl cables
-relaxed, the whip cable pulled) and climb away 0.5 m (the barrel must stay on the pad). A trial
-succeeds when every stage does.
+rise ≥ 0.8 m with it), fly back down to the grasp's height, and fly the mission's own put-down steps
+(its `set_down`, which lowers until the curl cables feel the pad take the weight, the release and the
+let-go), then climb away 0.5 m (the barrel must stand on the pad: within 5 cm of it, upright within
+TIPPED_DEG). A trial succeeds when every stage does.
 
     .venv/bin/python benchmarks/drone_grasp.py                    # 50 trials, a fresh seed (printed)
     .venv/bin/python benchmarks/drone_grasp.py --seed 7 --trials 20 --workers 2
@@ -48,9 +49,11 @@ RESULT = ROOT / "benchmarks" / "results" / "drone_grasp.json"
 ARM = "drone_arm"
 HANDLE_NORTH_M = 3.14
 """The barrel's position in the mission's scene (north of the take-off point)."""
-STAGES = ("grasp", "climb", "release", "done")
-"""Where a trial ended: the whip_grasp step failed, the barrel did not rise with the climb, it did not
-stay on the pad after the release, or every stage succeeded."""
+STAGES = ("grasp", "climb", "set_down", "release", "done")
+"""Where a trial ended: the whip_grasp step failed, the barrel did not rise with the climb, the put-down
+steps failed, the barrel did not stand on the pad after the release, or every stage succeeded."""
+TIPPED_DEG = 20.0
+"""After the release the barrel stands: its axis within this of vertical (on its side it is at 90°)."""
 CARRY_SPEED_M_S = 0.3
 """Climb, put-down and climb-away speed with the barrel in the arm."""
 
@@ -71,6 +74,21 @@ def _mission() -> tuple[dict[str, Any], dict[str, Any]]:
     raw = yaml.safe_load(MISSION.read_text())
     step = next(s for s in raw["steps"] if s.get("type") == "whip_grasp")
     return raw, step
+
+
+def _put_down_steps(raw: dict[str, Any]) -> list[dict[str, Any]]:
+    """The mission's put-down: from its `set_down` step to the next flight (the release, the let-go)."""
+    steps = raw["steps"]
+    first = next(i for i, s in enumerate(steps) if s.get("type") == "set_down")
+    last = next((i for i in range(first + 1, len(steps)) if steps[i].get("type") == "drone"), len(steps))
+    return steps[first:last]
+
+
+def tilt_deg(quat_wxyz: Any) -> float:
+    """The angle (°) of a body's up axis from vertical."""
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    up_z = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + z * z)
+    return math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
 
 
 def trial(job: dict[str, Any]) -> dict[str, Any]:
@@ -141,16 +159,27 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
             if out["climb_rise_m"] < 0.8:
                 out["stage"] = "climb"
             else:
-                fly(0.0, 1.0)  # put it down where it was
+                fly(0.0, 1.0)  # back to the grasp's height, over where it was
+                out["carried_z_m"] = round(barrel_z(), 4)
+                put_down = MissionSpec.model_validate({"name": "drone_grasp_put_down",
+                                                       "steps": _put_down_steps(raw)})
+                down = MissionEngine(put_down, fleet, drones={"drone": drone}).run()
+                set_down = down.records("set_down")[0]
+                out["set_down"] = {"status": set_down.status, "message": set_down.message,
+                                   **{k: set_down.measured.get(k) for k in
+                                      ("carry_tension_n", "set_down_tension_n", "descent_m")}}
                 out["put_down_z_m"] = round(barrel_z(), 4)
-                fleet.set_cables(ARM, [{"cable": "c2", "mode": "relaxed"}, {"cable": "c3", "mode": "relaxed"},
-                                       {"cable": "c1", "mode": "position", "setpoint": -0.06}])
-                fleet.sleep(2.0)
-                fleet.safe(ARM, "relax")
-                fleet.sleep(1.0)
-                fly(0.0, -0.5)
-                out["after_release_z_m"] = round(barrel_z(), 4)
-                out["stage"] = "release" if abs(out["after_release_z_m"]) > 0.05 else "done"
+                if down.outcome != "success":
+                    out["stage"] = "set_down"
+                    out["reason"] = down.reason
+                else:
+                    fly(0.0, -0.5)
+                    pose = truth.object_poses()["barrel"]
+                    out["after_release_z_m"] = round(float(pose[0][2]), 4)
+                    out["after_release_tilt_deg"] = round(tilt_deg(pose[1]), 1)
+                    standing = (abs(out["after_release_z_m"]) <= 0.05
+                                and out["after_release_tilt_deg"] <= TIPPED_DEG)
+                    out["stage"] = "done" if standing else "release"
         out["sim_s"] = round(fleet.now_s(), 2)
     out["success"] = out["stage"] == "done"
     out["wall_s"] = round(time.perf_counter() - t0, 1)

@@ -85,7 +85,18 @@ steps:
   - {type: drone, name: hold up, action: hold, duration_s: 2.0, tolerance_m: 0.5}
   # put down 1.2 m inside the pad's south edge (at 0.6 m the barrel, on its side, rolled off it)
   - {type: drone, name: fly back, action: goto, position_ned_m: [2.2, 0.0, -2.3], tolerance_m: 0.3}
-  - {type: drone, name: lower the barrel, action: goto, position_ned_m: [2.2, 0.0, -0.62], tolerance_m: 0.15}
+  - {type: drone, name: lower the barrel, action: goto, position_ned_m: [2.2, 0.0, -1.15], tolerance_m: 0.15}
+  # set it down where the cables feel the pad take its weight: the locked curl cables' tension falls
+  # (30 N → 24.6 N within 1 cm of touching down, in the simulation). A fixed put-down height cannot
+  # know where the pad is: the curl draws the handle up 0.2-0.27 m, and a release in the air tips it over
+  - type: set_down
+    name: set the barrel down
+    device: drone_arm
+    drone: drone
+    load_cables: [c2, c3]
+    speed_m_s: 0.05 m/s
+    max_descent_m: 0.6 m
+    unload_fraction: 0.1
   # release: relax the curling cables and pull the whip cable, which bends the arm the other way
   # and unhooks the handle (relaxed alone, the arm stayed hooked and dragged the barrel off the pad
   # in the climb away), then let the arm hang

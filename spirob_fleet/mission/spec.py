@@ -282,6 +282,26 @@ class WhipGraspStep(StepBase):
                                                                        "the clear before the first attempt")
 
 
+class SetDownStep(StepBase):
+    """Drone + arm: lower what the arm holds until its cables feel the surface take the weight, then
+    hold there. The load cables (locked round the load after a grasp) pull less once it rests on
+    something; the descent stops when their mean tension has fallen `unload_fraction` below what it
+    was in the air. Measured (issue #14): a 0.5 kg barrel held at 30 N, the tension fell to 24.6 N
+    within 1 cm of touching down. A fixed put-down height left it 0.1–0.27 m in the air, and the
+    release dropped it over."""
+
+    type: Literal["set_down"] = "set_down"
+    device: DEVICE
+    drone: DEVICE = "drone"
+    load_cables: list[str | int] = Field(default_factory=lambda: [1, 2], min_length=1,
+                                         description="the cables that carry the load (the curl cables)")
+    speed_m_s: Speed = Field(0.05, gt=0, le=0.5, description="the descent's speed")
+    max_descent_m: Length = Field(0.6, gt=0, description="fail when nothing took the load this far down")
+    unload_fraction: float = Field(0.1, gt=0, lt=1, description="set down: the load cables' tension "
+                                                                  "fell this fraction below the carry's")
+    baseline_s: Duration = Field(0.5, gt=0, description="device time the carry's tension is measured")
+
+
 class ArrayPickStep(StepBase):
     """Array gripper on a rigid arm (Figure 6B): approach open, descend, curl round the object, lift, check
     the hold, carry sideways, hover, release. Heights are of the mount's flange above the object's position.
@@ -383,6 +403,7 @@ Step = Annotated[
     | CalibrateContactStep
     | WhipCurlStep
     | WhipGraspStep
+    | SetDownStep
     | ArrayPickStep
     | SequenceStep
     | ParallelStep

@@ -68,9 +68,18 @@ def _grasp_step(**fields) -> dict:
     return {**step, **fields}
 
 
-def _run_grasp(step: dict, south_m: float, gust_m_s: float = 0.0, seed: int = 0, climb_m: float = 0.0):
+def _set_down_step(**fields) -> dict:
+    """The mission file's set_down step, with `fields` changed."""
+    step = next(s for s in _mission_steps()["steps"] if s.get("type") == "set_down")
+    return {**step, **fields}
+
+
+def _run_grasp(step: dict, south_m: float, gust_m_s: float = 0.0, seed: int = 0, climb_m: float = 0.0,
+               put_down: dict | None = None):
     """The step from a hover start `south_m` south of the handle (still air unless `gust_m_s`), then a
-    climb of `climb_m`. Returns (result, the step's measured values, the barrel's rise in the climb)."""
+    climb of `climb_m`. Returns (result, the step's measured values, the barrel's rise in the climb).
+    With `put_down` (filled in here), a held barrel is then flown back down by the climb and set down
+    by the mission's set_down step: its record, and the barrel's height and tilt after it."""
     from spirob_fleet.device_config import load_device_file
     from spirob_fleet.drone.dynamics import Multirotor
     from spirob_fleet.drone.sim_time import SimTimeDrone
@@ -96,7 +105,24 @@ def _run_grasp(step: dict, south_m: float, gust_m_s: float = 0.0, seed: int = 0,
             drone.set_position_target_ned(n, e, d - climb_m, 0.0)
             fleet.sleep(climb_m / 0.5 + 3.0)
             rise = fleet.backends["drone_arm"].object_poses()["barrel"][0][2] - z0
+            if put_down is not None and result.outcome == "success":
+                drone.set_position_target_ned(n, e, d, 0.0)  # back over where it was grasped
+                fleet.sleep(climb_m / 0.5 + 3.0)
+                put_down["carried_z_m"] = fleet.backends["drone_arm"].object_poses()["barrel"][0][2]
+                down = MissionSpec.model_validate({"name": "put_down", "steps": [_set_down_step()]})
+                put_down["record"] = MissionEngine(down, fleet, drones={"drone": drone}).run().records(
+                    "set_down")[0]
+                position, quat = fleet.backends["drone_arm"].object_poses()["barrel"]
+                put_down["z_m"], put_down["tilt_deg"] = float(position[2]), _tilt_deg(quat)
     return result, measured, rise
+
+
+def _tilt_deg(quat_wxyz) -> float:
+    import math
+
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    up_z = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + z * z)
+    return math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
 
 
 def test_a_barrel_out_of_reach_is_a_miss_the_cables_tell_and_the_next_whip_steps_toward_it() -> None:
@@ -132,15 +158,69 @@ def test_a_grasp_the_cables_call_held_lifts_the_barrel_with_the_drone(south_m: f
     held, it rises with the drone's climb (≥ 80 % of 0.5 m); when they call every whip a miss, the
     step fails and says so. The rate of holds is measured by benchmarks/drone_grasp.py, not here."""
     step = _grasp_step(attempts=2, empty_curl_length_m=EMPTY_CURL_M)
-    result, m, rise = _run_grasp(step, south_m=south_m, climb_m=0.5)
+    put_down: dict = {}
+    result, m, rise = _run_grasp(step, south_m=south_m, climb_m=0.5, put_down=put_down)
     assert m["attempts"], result.reason
     assert all(a["held"] is False for a in m["attempts"][:-1])  # it stops at the first hold
     if result.outcome == "success":
         assert m["attempts"][-1]["held"] is True
         assert m["attempts"][-1]["sim_contact_force_n"] > 0  # the scene: the arm presses on the barrel
         assert rise > 0.8 * 0.5
+        # … and the set_down, lowering until the curl cables feel the pad take it, stands it on the pad
+        record = put_down["record"]
+        assert record.status == "success", record.message
+        assert put_down["carried_z_m"] > 0.05  # back at the grasp's height it hung in the air
+        assert abs(put_down["z_m"]) < 0.02 and put_down["tilt_deg"] < 10.0  # down, standing
+        assert record.measured["set_down_tension_n"] < 0.9 * record.measured["carry_tension_n"]
+        assert record.measured["descent_m"] < put_down["carried_z_m"] + 0.1  # it stopped at the pad
     else:
         assert "not held" in result.reason or "moved" in result.reason
+
+
+def _set_down_in_the_air(curl_tension_n: float | None, **fields):
+    """The drone hovering 2 m up in still air with nothing under the arm; the curl cables relaxed, or
+    curled at `curl_tension_n` and then locked at their lengths (as a grasp leaves them); then the
+    mission's set_down step (with `fields`). Returns (its record, the drone's down before, after)."""
+    from spirob_fleet.device_config import load_device_file
+    from spirob_fleet.drone.dynamics import Multirotor
+    from spirob_fleet.drone.sim_time import SimTimeDrone
+    from spirob_fleet.mission.engine import MissionEngine
+    from spirob_fleet.mission.local import LocalFleet
+    from spirob_fleet.mission.spec import MissionSpec
+
+    drone = SimTimeDrone(Multirotor(seed=0, gust_m_s=0.0, position_noise_m=0.0), (0.0, 0.0, -2.0))
+    arm = load_device_file(ROOT / "devices" / "drone_arm.yaml")
+    with LocalFleet([arm], vehicles={"drone": drone}) as fleet:
+        fleet.activate("drone_arm")
+        if curl_tension_n is not None:
+            fleet.set_cables("drone_arm", [{"cable": c, "mode": "force", "setpoint": curl_tension_n}
+                                           for c in ("c2", "c3")])
+            fleet.sleep(1.5)
+            lengths = [c.length_m for c in fleet.state("drone_arm").cables]
+            fleet.set_cables("drone_arm", [{"cable": c, "mode": "position", "setpoint": lengths[i]}
+                                           for i, c in ((1, "c2"), (2, "c3"))])
+        fleet.sleep(0.5)
+        before = drone.state().position_ned_m[2]
+        spec = MissionSpec.model_validate({"name": "t", "steps": [_set_down_step(**fields)]})
+        record = MissionEngine(spec, fleet, drones={"drone": drone}).run().records("set_down")[0]
+        fleet.sleep(1.0)
+        return record, before, drone.state().position_ned_m[2]
+
+
+def test_set_down_refuses_when_the_arm_holds_nothing() -> None:
+    record, before, after = _set_down_in_the_air(None)
+    assert record.status == "failure" and "nothing held to set down" in record.message
+    assert abs(after - before) < 0.05  # it did not descend
+
+
+def test_set_down_with_nothing_under_the_load_fails_after_its_longest_descent_and_holds() -> None:
+    """The curled, locked arm pulls the same in the air all the way down: no surface took the load."""
+    record, before, after = _set_down_in_the_air(15.0, max_descent_m="0.1 m")
+    assert record.status == "failure" and "nothing took the load" in record.message, record.message
+    assert record.measured["carry_tension_n"] > 5.0
+    assert record.measured["target_descent_m"] == pytest.approx(0.1, abs=0.011)
+    assert 0.03 < after - before < 0.12  # lowered (the drone lags its target), then held there
+    assert after - before == pytest.approx(record.measured["descent_m"], abs=0.02)
 
 
 def test_whip_grasp_needs_a_drone_link_and_distinct_cables() -> None:
