@@ -166,8 +166,7 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
                 down = MissionEngine(put_down, fleet, drones={"drone": drone}).run()
                 set_down = down.records("set_down")[0]
                 out["set_down"] = {"status": set_down.status, "message": set_down.message,
-                                   **{k: set_down.measured.get(k) for k in
-                                      ("carry_tension_n", "set_down_tension_n", "descent_m")}}
+                                   **{k: v for k, v in set_down.measured.items() if k != "held_ned_m"}}
                 out["put_down_z_m"] = round(barrel_z(), 4)
                 if down.outcome != "success":
                     out["stage"] = "set_down"

@@ -96,7 +96,7 @@ steps:
     load_cables: [c2, c3]
     speed_m_s: 0.05 m/s
     max_descent_m: 0.6 m
-    unload_fraction: 0.1
+    unload_fraction: 0.15   # of the carry's mean tension (live, readings swing ±4 N about 30 N)
   # release: relax the curling cables and pull the whip cable, which bends the arm the other way
   # and unhooks the handle (relaxed alone, the arm stayed hooked and dragged the barrel off the pad
   # in the climb away), then let the arm hang

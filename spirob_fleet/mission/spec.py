@@ -285,10 +285,10 @@ class WhipGraspStep(StepBase):
 class SetDownStep(StepBase):
     """Drone + arm: lower what the arm holds until its cables feel the surface take the weight, then
     hold there. The load cables (locked round the load after a grasp) pull less once it rests on
-    something; the descent stops when their mean tension has fallen `unload_fraction` below what it
-    was in the air. Measured (issue #14): a 0.5 kg barrel held at 30 N, the tension fell to 24.6 N
-    within 1 cm of touching down. A fixed put-down height left it 0.1–0.27 m in the air, and the
-    release dropped it over."""
+    something; the descent stops when their mean tension (over 0.5 s of readings) has fallen
+    `unload_fraction` below what it was in the air. Measured (issue #14): a 0.5 kg barrel held at
+    30 N, the tension fell to 24.6 N within 1 cm of touching down. A fixed put-down height left it
+    0.1–0.27 m in the air, and the release dropped it over."""
 
     type: Literal["set_down"] = "set_down"
     device: DEVICE
@@ -297,9 +297,9 @@ class SetDownStep(StepBase):
                                          description="the cables that carry the load (the curl cables)")
     speed_m_s: Speed = Field(0.05, gt=0, le=0.5, description="the descent's speed")
     max_descent_m: Length = Field(0.6, gt=0, description="fail when nothing took the load this far down")
-    unload_fraction: float = Field(0.1, gt=0, lt=1, description="set down: the load cables' tension "
-                                                                  "fell this fraction below the carry's")
-    baseline_s: Duration = Field(0.5, gt=0, description="device time the carry's tension is measured")
+    unload_fraction: float = Field(0.15, gt=0, lt=1, description="set down: the load cables' mean tension "
+                                                                   "fell this fraction below the carry's")
+    baseline_s: Duration = Field(1.0, gt=0, description="device time the carry's tension is measured")
 
 
 class ArrayPickStep(StepBase):

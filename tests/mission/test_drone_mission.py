@@ -177,7 +177,7 @@ def test_a_grasp_the_cables_call_held_lifts_the_barrel_with_the_drone(south_m: f
         assert "not held" in result.reason or "moved" in result.reason
 
 
-def _set_down_in_the_air(curl_tension_n: float | None, **fields):
+def _set_down_in_the_air(curl_tension_n: float | None, swing_n: float = 0.0, **fields):
     """The drone hovering 2 m up in still air with nothing under the arm; the curl cables relaxed, or
     curled at `curl_tension_n` and then locked at their lengths (as a grasp leaves them); then the
     mission's set_down step (with `fields`). Returns (its record, the drone's down before, after)."""
@@ -188,9 +188,20 @@ def _set_down_in_the_air(curl_tension_n: float | None, **fields):
     from spirob_fleet.mission.local import LocalFleet
     from spirob_fleet.mission.spec import MissionSpec
 
+    class Swinging(LocalFleet):
+        """The load cables' readings swing ±swing_n at 10 Hz, as they do live (the mount follows the
+        drone's published poses; measured 25–34 N about a 30 N carry)."""
+
+        def state(self, device: str):
+            s = super().state(device)
+            swing = swing_n if int(s.stamp_s * 20) % 2 else -swing_n
+            cables = tuple(c._replace(tension_n=c.tension_n + (swing if i else 0.0))
+                           for i, c in enumerate(s.cables))
+            return s._replace(cables=cables)
+
     drone = SimTimeDrone(Multirotor(seed=0, gust_m_s=0.0, position_noise_m=0.0), (0.0, 0.0, -2.0))
     arm = load_device_file(ROOT / "devices" / "drone_arm.yaml")
-    with LocalFleet([arm], vehicles={"drone": drone}) as fleet:
+    with Swinging([arm], vehicles={"drone": drone}) as fleet:
         fleet.activate("drone_arm")
         if curl_tension_n is not None:
             fleet.set_cables("drone_arm", [{"cable": c, "mode": "force", "setpoint": curl_tension_n}
@@ -221,6 +232,13 @@ def test_set_down_with_nothing_under_the_load_fails_after_its_longest_descent_an
     assert record.measured["target_descent_m"] == pytest.approx(0.1, abs=0.011)
     assert 0.03 < after - before < 0.12  # lowered (the drone lags its target), then held there
     assert after - before == pytest.approx(record.measured["descent_m"], abs=0.02)
+
+
+def test_set_down_is_not_fooled_by_the_load_cables_swinging_as_they_do_live() -> None:
+    """Readings swinging ±5 N about a 30 N carry dip 17 % below it every 0.1 s: their mean over 0.5 s
+    does not, so nothing is set down in the air (judged reading by reading, it was, at once)."""
+    record, _, _ = _set_down_in_the_air(30.0, swing_n=5.0, max_descent_m="0.1 m")
+    assert record.status == "failure" and "nothing took the load" in record.message, record.message
 
 
 def test_whip_grasp_needs_a_drone_link_and_distinct_cables() -> None:
