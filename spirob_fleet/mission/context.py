@@ -87,6 +87,16 @@ class MissionContext:
         return float(position[0]), float(position[1]), float(position[2])
 
 
+def drone_link(ctx: MissionContext, drone: str) -> Any:
+    """The mission's link to `drone` (a DroneLink, RemoteDrone or simulated-time vehicle); MissionError
+    when the mission has none of that name."""
+    link = ctx.drones.get(drone)
+    if link is None:
+        raise MissionError(f"no link to the drone {drone!r}",
+                           hint="run the mission with the drone's device file in the devices folder")
+    return link
+
+
 def waypoint_ned_m(ctx: MissionContext, name: str) -> tuple[float, float, float]:
     """A named waypoint of the mission (local NED, m); MissionError names the known ones."""
     if name not in ctx.waypoints:

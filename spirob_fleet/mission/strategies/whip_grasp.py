@@ -42,7 +42,7 @@ from typing import Any
 
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
-from spirob_fleet.mission.context import MissionContext, MissionError
+from spirob_fleet.mission.context import MissionContext, MissionError, drone_link
 from spirob_fleet.mission.device_sync import DeviceSync
 from spirob_fleet.mission.strategies.lift_check import held_reference
 from spirob_fleet.mission.strategies.whip import STALL_WALL_S, whip_cables
@@ -72,10 +72,7 @@ class WhipGraspBehaviour(Behaviour):
 
     def start(self, ctx: MissionContext) -> None:
         step = self.step
-        self.link = ctx.drones.get(step.drone)
-        if self.link is None:
-            raise MissionError(f"no link to the drone {step.drone!r}",
-                               hint="run the mission with the drone's device file in the devices folder")
+        self.link = drone_link(ctx, step.drone)
         ctx.drive(step.device)
         self.names, self.whip, self.curl = whip_cables(ctx, step)
         if step.target.object is None:
