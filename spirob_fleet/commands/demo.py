@@ -156,9 +156,12 @@ def run(args: argparse.Namespace) -> int:
     if not paths:
         raise ConfigError(f"no device files in {args.devices}", hint="run from the repository root")
     slow = set() if args.live_all else set(SLOW_DEVICES)
-    # the live fleet is the devices the missions name, not every file: on a 2-core machine each idle
-    # simulation costs 10-60 % of a core, and the octopus mission alone needs only planar_arm
-    needed = {name for _, spec in specs for name in spec.devices()} - slow
+    live = [(p, spec) for p, spec in specs if not slow & set(spec.devices())]
+    local = [(p, spec) for p, spec in specs if slow & set(spec.devices())]
+    # the live fleet is the devices the live missions name, not every file: on a 2-core machine each
+    # idle simulation costs 10-60 % of a core (the octopus mission alone needs only planar_arm, and the
+    # array mission's rigid_arm runs in-process with its gripper)
+    needed = {name for _, spec in live for name in spec.devices()}
     loaded = [(p, load_device_file(p)) for p in paths]
     chosen = [(p, c) for p, c in loaded if c.name in needed]
     if not chosen:  # every mission runs in-process: the live fleet is still started, as before
@@ -189,8 +192,6 @@ def run(args: argparse.Namespace) -> int:
             start_new_session=True,
             preexec_fn=_lower_priority,
         )
-    live = [(p, spec) for p, spec in specs if not slow & set(spec.devices())]
-    local = [(p, spec) for p, spec in specs if slow & set(spec.devices())]
     results = []
     try:
         with _connect(endpoint, up, log_path, time.monotonic() + args.startup_timeout_s) as client:
