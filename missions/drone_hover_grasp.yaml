@@ -103,6 +103,9 @@ steps:
   - type: cables
     name: release (uncurl off the handle)
     device: drone_arm
+    # at once: set_down ended when the arm's simulation felt the barrel on the pad, so even a
+    # simulation that lags the drone releases it there (waiting for it would double its lag)
+    sync: false
     set:
       - {cable: c2, mode: relaxed}
       - {cable: c3, mode: relaxed}

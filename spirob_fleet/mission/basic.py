@@ -20,24 +20,26 @@ class CablesBehaviour(Behaviour):
     """Send the settings, then hold for `hold_s` of the device's own clock (its telemetry's stamp: a
     simulation slower than real time holds for its own hold_s, not the wall's). A lagging simulation
     first catches up with the device clock (mission/device_sync.py): a release sent while it still
-    replays the drone's descent would drop the barrel in the air."""
+    replays the drone's descent would drop the barrel in the air. With `sync: false` the settings go
+    at once, to the simulation's present (a release after a set_down, whose simulation has already
+    felt the barrel on the pad: waiting would put it another r⁻¹ times further behind)."""
 
     def start(self, ctx: MissionContext) -> None:
         ctx.drive(self.step.device)
-        self._sync = DeviceSync(ctx, self.step.device)
+        self._sync = DeviceSync(ctx, self.step.device) if self.step.sync else None
         self._stamp0_s: float | None = None
         self._send(ctx)
 
     resume = start  # after a pause (the devices held), send the settings again and hold afresh
 
     def _send(self, ctx: MissionContext) -> None:
-        if not self._sync.reached(ctx):
+        if self._sync is not None and not self._sync.reached(ctx):
             return
         commands = [{"cable": s.cable, "mode": s.mode.value, "setpoint": s.setpoint} for s in self.step.set]
         ctx.fleet.set_cables(self.step.device, commands)
         self._stamp0_s = float(ctx.fleet.state(self.step.device).stamp_s)
         self._wall0_s = ctx.now_s()
-        if self._sync.waited_s > 0:
+        if self._sync is not None and self._sync.waited_s > 0:
             self.measured["device_sync_s"] = round(self._sync.waited_s, 2)
 
     def update(self, ctx: MissionContext) -> Status:

@@ -71,6 +71,9 @@ class CablesStep(StepBase):
     device: DEVICE
     set: list[CableSetting] = Field(min_length=1)
     hold_s: Duration = Field(0.0, ge=0, description="then hold this long on the device's clock")
+    sync: bool = Field(True, description="a simulation slower than real time first catches up with "
+                                         "the moment the step starts (false: send at once, to the "
+                                         "simulation's present)")
 
 
 class Condition(_Frozen):
