@@ -19,6 +19,8 @@ TIPPED_DEG). A trial succeeds when every stage does.
     .venv/bin/python benchmarks/drone_grasp.py                    # 50 trials, a fresh seed (printed)
     .venv/bin/python benchmarks/drone_grasp.py --seed 7 --trials 20 --workers 2
     .venv/bin/python benchmarks/drone_grasp.py --seed 7 --trials 20 --first 12   # its trials 12-19 only
+    .venv/bin/python benchmarks/drone_grasp.py --seed 7 --trials 12 --out a.json  # … and 0-11 alongside
+    .venv/bin/python benchmarks/drone_grasp.py --merge a.json b.json              # one result of both
 
 Prints each trial and the rate; writes benchmarks/results/drone_grasp.json with the versions.
 """
@@ -32,6 +34,7 @@ from pathlib import Path
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import math  # noqa: E402
 import os  # noqa: E402
 import secrets  # noqa: E402
@@ -196,7 +199,7 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
 
 
 
-def _write(out: Path, seed: int, planned: int, results: list[dict[str, Any]]) -> None:
+def _write(out: Path, seed: int, planned: int, results: list[dict[str, Any]], **extra: Any) -> None:
     """The run's figures so far (rewritten after every trial)."""
     ok = sum(r["success"] for r in results)
     cpu = sorted(r["cpu_s"] for r in results)
@@ -207,7 +210,41 @@ def _write(out: Path, seed: int, planned: int, results: list[dict[str, Any]]) ->
                             "median": cpu[len(cpu) // 2] if cpu else None, "max": cpu[-1] if cpu else None},
         "held_by_cables": sum(r["grasp"] == "success" for r in results),
         "stages": {stage: sum(r["stage"] == stage for r in results) for stage in STAGES},
-        "results": results}, quiet=True)
+        **extra, "results": results}, quiet=True)
+
+
+def merge(parts: list[Path], out: Path) -> int:
+    """One seed's trials, run in parts (`--trials K` for 0…K-1, `--first K` for the rest), as one result:
+    every trial once, 0…n-1 without a gap, all from one seed; the parts' commits and versions kept."""
+    loaded = []
+    for part in parts:
+        try:
+            loaded.append(json.loads(part.read_text()))
+        except (OSError, ValueError) as exc:
+            raise SystemExit(f"drone_grasp --merge: cannot read {part}: {exc}") from None
+    seeds = {d.get("seed") for d in loaded}
+    if len(seeds) != 1:
+        raise SystemExit(f"drone_grasp --merge: the parts are of different seeds {sorted(map(str, seeds))}")
+    by_trial: dict[int, dict[str, Any]] = {}
+    for d in loaded:
+        for r in d.get("results", []):
+            if r["trial"] in by_trial:
+                raise SystemExit(f"drone_grasp --merge: trial {r['trial']} is in more than one part")
+            by_trial[r["trial"]] = r
+    missing = sorted(set(range(max(by_trial, default=-1) + 1)) - set(by_trial))
+    if not by_trial or missing:
+        raise SystemExit(f"drone_grasp --merge: trials missing: {missing or 'all'}")
+    results = [by_trial[k] for k in sorted(by_trial)]
+    seed = seeds.pop()
+    _write(out, seed, len(results), results,
+           parts=[{"file": str(p), "commit": d.get("commit"), "versions": d.get("versions"),
+                   "trials": sorted(r["trial"] for r in d.get("results", []))}
+                  for p, d in zip(parts, loaded, strict=True)])
+    ok = sum(r["success"] for r in results)
+    print(f"merged {len(parts)} parts: rate {ok}/{len(results)} = {100 * ok / len(results):.0f} % "
+          f"(seed {seed})")
+    print(f"wrote {out}")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -219,7 +256,11 @@ def main(argv: list[str] | None = None) -> int:
                         help="run the seed's trials from this one on (the rest of a run split across "
                              "processes or hosts: each trial is drawn from the seed, not from the order)")
     parser.add_argument("--out", type=Path, default=RESULT)
+    parser.add_argument("--merge", nargs="+", type=Path, metavar="PART",
+                        help="write the result files of one seed's parts as one (to --out), and exit")
     args = parser.parse_args(argv)
+    if args.merge:
+        return merge(args.merge, args.out)
     if not 0 <= args.first < args.trials:
         parser.error(f"--first must be in 0…{args.trials - 1} (--trials is {args.trials})")
     seed = secrets.randbits(32) if args.seed is None else args.seed
