@@ -110,7 +110,7 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
     barrel = next(o for o in scene if o["kind"] == "barrel")
     yaw = math.radians(90.0 + job["barrel_yaw_deg"])
     barrel["quat_wxyz"] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
-    north, east, _ = barrel["position_m"][1], barrel["position_m"][0], barrel["position_m"][2]
+    north, east, up = barrel["position_m"][1], barrel["position_m"][0], barrel["position_m"][2]
     parsed = WhipGraspStep.model_validate(step)
     start = (north - job["south_m"], east + job["across_m"], -(parsed.above_m + parsed.clear_m))
     vehicle = Multirotor(seed=job["seed"], gust_m_s=job["gust_m_s"], position_noise_m=job["noise_m"])
@@ -194,6 +194,7 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
         base = a.get("sim_base_enu_m")  # evidence: the arm's top unit (truth) south of the handle
         whip["sim_true_standoff_m"] = None if base is None else round(north - base[1], 4)
         whip["sim_true_across_m"] = None if base is None else round(base[0] - east, 4)
+        whip["sim_true_above_m"] = None if base is None else round(base[2] - up, 4)  # step: above_m
         out["whips"].append(whip)
     return out
 
