@@ -10,13 +10,14 @@
 # handle and 1.06 m above the barrel's base, where the whip's catch was measured. The barrel's
 # handle bar lies east-west, across the whip.
 # Status (17 Dec 2026, benchmarks/drone_grasp.py, the whole chain on simulated time from hover starts
-# drawn over 0.08-0.35 m south and ±0.10 m across, 2 cm noise, gusts ≤ 1 m/s, yaw ±20°): 46/50 on fresh
-# seed 3843237551 (mujoco 4.1.0) and 41/50 on fresh seed 3746513909 (mujoco 4.0.1); successes took 1-7 whips
-# (the earlier list of hover points 1 cm apart is gone). Live (`spirob-fleet up --only devices/drone.yaml
-# devices/drone_arm.yaml`, then this mission, 10 runs in a row, 17 Dec 2026): 10/10, 1-4 whips, the barrel
-# rose 1.07-1.11 m with the arm's base, 92-486 s a run: the arm's simulation runs at ~0.4-0.65x real time
-# here, and the whip, the release and the lift check wait for it to reach the drone's time
-# (spirob_fleet/mission/device_sync.py).
+# drawn over 0.08-0.35 m south and ±0.10 m across, 2 cm noise, gusts ≤ 1 m/s, yaw ±20°): with the fixed
+# put-down, 46/50 on fresh seed 3843237551 (mujoco 4.1.0) and 41/50 on fresh seed 3746513909 (4.0.1);
+# with set_down, 43/50 on fresh seed 1872153528 (4.1.0). Successes took 1-7 whips.
+# Live (`spirob-fleet up --only devices/drone.yaml devices/drone_arm.yaml`, then this mission): 10/10 in
+# a row with the fixed put-down (92-486 s a run); the demo (`./scripts/demo`) with set_down: 4 of 5
+# runs (the fifth stopped after 20 min in the grasp: the arm's simulation, at ~0.4x real time here,
+# fell 600 s behind the drone over four whips). Steps that act on or judge the arm's physics wait for
+# a lagging simulation to reach the drone's time (spirob_fleet/mission/device_sync.py).
 # The arm's simulation uses pyramidal friction cones (devices/drone_arm.yaml; ~2x faster) and its
 # mount follows the drone's poses tick by tick on their own stamps (backends/mount_path.py).
 # The grasp is measured, not assumed: whip_grasp tells a hold from a miss by the curl cables, and
