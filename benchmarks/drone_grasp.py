@@ -87,17 +87,11 @@ def _put_down_steps(raw: dict[str, Any]) -> list[dict[str, Any]]:
     return steps[first:last]
 
 
-def tilt_deg(quat_wxyz: Any) -> float:
-    """The angle (°) of a body's up axis from vertical."""
-    w, x, y, z = (float(v) for v in quat_wxyz)
-    up_z = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + z * z)
-    return math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
-
-
 def trial(job: dict[str, Any]) -> dict[str, Any]:
     """One hover-and-grasp on simulated time; returns the outcome of every stage."""
     from spirob_fleet.device_config import load_device_file
     from spirob_fleet.drone.dynamics import Multirotor
+    from spirob_fleet.drone.frames import tilt_deg
     from spirob_fleet.drone.sim_time import SimTimeDrone
     from spirob_fleet.mission.engine import MissionEngine
     from spirob_fleet.mission.local import LocalFleet

@@ -54,6 +54,17 @@ def quat_wxyz_from_matrix(r: np.ndarray) -> list[float]:
     return q if q[0] >= 0 else [-c for c in q]
 
 
+def tilt_deg(quat_wxyz) -> float:
+    """The angle (°) of a body's up axis from the world's vertical, from its orientation (w, x, y, z;
+    any norm). 0 for a quaternion that is zero or not finite: it tells no orientation."""
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    norm = w * w + x * x + y * y + z * z
+    if not math.isfinite(norm) or norm <= 0:
+        return 0.0
+    up_z = 1.0 - 2.0 * (x * x + y * y) / norm
+    return math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
+
+
 def attitude_enu_quat(roll: float, pitch: float, yaw: float) -> list[float]:
     """The body's orientation as an ENU/FLU quaternion (w, x, y, z) from NED/FRD Euler angles."""
     return quat_wxyz_from_matrix(NED_TO_ENU @ rotation_ned_frd(roll, pitch, yaw) @ FRD_TO_FLU)

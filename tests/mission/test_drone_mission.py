@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pytest
 
+from spirob_fleet.drone.frames import tilt_deg
 from spirob_fleet.errors import SceneError
 from spirob_fleet.sim.objects import parse_object, volume_m3
 from tests.readiness import tcp_listening, wait_for
@@ -113,16 +114,8 @@ def _run_grasp(step: dict, south_m: float, gust_m_s: float = 0.0, seed: int = 0,
                 put_down["record"] = MissionEngine(down, fleet, drones={"drone": drone}).run().records(
                     "set_down")[0]
                 position, quat = fleet.backends["drone_arm"].object_poses()["barrel"]
-                put_down["z_m"], put_down["tilt_deg"] = float(position[2]), _tilt_deg(quat)
+                put_down["z_m"], put_down["tilt_deg"] = float(position[2]), tilt_deg(quat)
     return result, measured, rise
-
-
-def _tilt_deg(quat_wxyz) -> float:
-    import math
-
-    w, x, y, z = (float(v) for v in quat_wxyz)
-    up_z = 1.0 - 2.0 * (x * x + y * y) / (w * w + x * x + y * y + z * z)
-    return math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
 
 
 def test_a_barrel_out_of_reach_is_a_miss_the_cables_tell_and_the_next_whip_steps_toward_it() -> None:

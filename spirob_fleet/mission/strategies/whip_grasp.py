@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from spirob_fleet.drone.frames import tilt_deg
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError, drone_link
@@ -120,12 +121,7 @@ class WhipGraspBehaviour(Behaviour):
                                                                              self.step.target.object))
         if pose is None or len(pose) < 2 or pose[1] is None:
             return 0.0
-        w, x, y, z = (float(v) for v in pose[1])
-        norm = w * w + x * x + y * y + z * z
-        if not math.isfinite(norm) or norm <= 0:
-            return 0.0
-        up_z = 1.0 - 2.0 * (x * x + y * y) / norm
-        return math.degrees(math.acos(max(-1.0, min(1.0, up_z))))
+        return tilt_deg(pose[1])
 
     def _aim(self) -> None:
         """The hover point from the target's mean reading and the offset the misses asked for."""
