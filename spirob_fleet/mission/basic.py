@@ -6,9 +6,9 @@ import math
 from typing import Any
 
 from spirob_fleet.mission.behaviour import Behaviour, Status
-from spirob_fleet.mission.context import MissionContext, MissionError
+from spirob_fleet.mission.context import MissionContext, cable_indices
 from spirob_fleet.mission.device_sync import DeviceSync
-from spirob_fleet.mission.port import cable_index, cable_reading
+from spirob_fleet.mission.port import cable_reading
 
 HOLD_STALL_WALL_S = 20.0
 """A cables hold fails when the device's clock lags the wall by more than this (no telemetry)."""
@@ -64,11 +64,8 @@ class WaitBehaviour(Behaviour):
         if step.duration_s is not None:
             return Status.SUCCESS if self.elapsed_s(ctx) >= step.duration_s else Status.RUNNING
         cond = step.until
-        try:
-            index = cable_index(ctx.fleet.cable_names(cond.device), cond.cable)
-        except KeyError as exc:
-            raise MissionError(f"{cond.device}: {exc.args[0]}",
-                               hint="name one of its cables (or an index) in `until.cable`") from None
+        (index,) = cable_indices(ctx, cond.device, [cond.cable],
+                                 hint="name one of its cables (or an index) in `until.cable`")
         value = cable_reading(ctx.fleet.state(cond.device), index, cond.field)
         self.measured[cond.field] = value
         above = cond.above is None or value > cond.above

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from spirob_fleet.errors import SpirobError
-from spirob_fleet.mission.port import FleetPort
+from spirob_fleet.mission.port import FleetPort, cable_index
 from spirob_fleet.mission.record import StepRecord
 
 
@@ -95,6 +95,16 @@ def drone_link(ctx: MissionContext, drone: str) -> Any:
         raise MissionError(f"no link to the drone {drone!r}",
                            hint="run the mission with the drone's device file in the devices folder")
     return link
+
+
+def cable_indices(ctx: MissionContext, device: str, cables: list[str | int], hint: str) -> list[int]:
+    """The indices of `cables` (names or indices) on `device`; MissionError naming the cables it has,
+    with `hint`, for one it does not have."""
+    names = ctx.fleet.cable_names(device)
+    try:
+        return [cable_index(names, c) for c in cables]
+    except KeyError as exc:
+        raise MissionError(f"{device}: {exc.args[0]}", hint=hint) from None
 
 
 def waypoint_ned_m(ctx: MissionContext, name: str) -> tuple[float, float, float]:

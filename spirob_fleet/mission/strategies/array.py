@@ -40,8 +40,7 @@ from typing import Any
 
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
-from spirob_fleet.mission.context import MissionContext, MissionError
-from spirob_fleet.mission.port import cable_index
+from spirob_fleet.mission.context import MissionContext, MissionError, cable_indices
 
 GRASP_GROUP = "inner"
 """The device cable that bends the arms in around the object (see the module's docstring)."""
@@ -65,12 +64,9 @@ class ArrayPickBehaviour(Behaviour):
         ctx.drive(step.gripper)
         ctx.drive(step.mount)
         names = ctx.fleet.cable_names(step.gripper)
-        try:
-            self.grasp_i, self.open_i = cable_index(names, GRASP_GROUP), cable_index(names, OPEN_GROUP)
-        except KeyError as exc:
-            raise MissionError(f"{step.gripper}: {exc.args[0]}",
-                               hint=f"an array gripper has cables {GRASP_GROUP!r} and {OPEN_GROUP!r}",
-                               ) from None
+        self.grasp_i, self.open_i = cable_indices(
+            ctx, step.gripper, [GRASP_GROUP, OPEN_GROUP],
+            hint=f"an array gripper has cables {GRASP_GROUP!r} and {OPEN_GROUP!r}")
         self.grasp, self.open = names[self.grasp_i], names[self.open_i]
         self.object_start = ctx.object_position(step.gripper, step.object)
         x, y, z = self.object_start

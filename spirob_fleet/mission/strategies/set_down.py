@@ -35,9 +35,9 @@ from typing import Any
 
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
-from spirob_fleet.mission.context import MissionContext, MissionError, drone_link
+from spirob_fleet.mission.context import MissionContext, cable_indices, drone_link
 from spirob_fleet.mission.device_sync import DeviceSync
-from spirob_fleet.mission.port import cable_index, cable_reading
+from spirob_fleet.mission.port import cable_reading
 
 INCREMENT_M = 0.01
 """The descending target moves in steps of this much (one command each)."""
@@ -64,12 +64,8 @@ class SetDownBehaviour(Behaviour):
         step = self.step
         self.link = drone_link(ctx, step.drone)
         ctx.drive(step.device)
-        names = ctx.fleet.cable_names(step.device)
-        try:
-            self.cables = [cable_index(names, c) for c in step.load_cables]
-        except KeyError as exc:
-            raise MissionError(f"{step.device}: {exc.args[0]}",
-                               hint="name the cables that carry the load in `load_cables`") from None
+        self.cables = cable_indices(ctx, step.device, step.load_cables,
+                                    hint="name the cables that carry the load in `load_cables`")
         state = ctx.fleet.state(step.device)
         self.offset_s = self._clock_offset_s(ctx, float(state.stamp_s))
         self.last_stamp = float(state.stamp_s)

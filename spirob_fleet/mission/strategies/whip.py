@@ -25,8 +25,7 @@ from __future__ import annotations
 
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
-from spirob_fleet.mission.context import MissionContext, MissionError
-from spirob_fleet.mission.port import cable_index
+from spirob_fleet.mission.context import MissionContext, MissionError, cable_indices
 from spirob_fleet.mission.strategies.lift_check import held_reference
 
 RELEASE_S = 0.35
@@ -46,12 +45,8 @@ def whip_cables(ctx: MissionContext, step) -> tuple[list[str], int, list[int]]:
     """The device's cable names and the indices of the step's whip cable and curl cables (distinct);
     MissionError for a cable the device does not have."""
     names = ctx.fleet.cable_names(step.device)
-    try:
-        whip = cable_index(names, step.whip_cable)
-        curl = [cable_index(names, c) for c in step.curl_cables]
-    except KeyError as exc:
-        raise MissionError(f"{step.device}: {exc.args[0]}",
-                           hint="name the device's cables or their indices") from None
+    whip, *curl = cable_indices(ctx, step.device, [step.whip_cable, *step.curl_cables],
+                                hint="name the device's cables or their indices")
     if whip in curl or len(set(curl)) != len(curl) or not curl:
         raise MissionError(f"{step.device}: whip cable {step.whip_cable!r} and curl cables "
                            f"{step.curl_cables} must be distinct",
