@@ -129,10 +129,11 @@ class SetDownBehaviour(Behaviour):
         bottom_d = self.start_d + step.max_descent_m
         if self.bottom_s is None:
             wanted = min(self.lower_from_d + step.speed_m_s * (now - self.lower_t0), bottom_d)
-            if wanted - self.target_d >= INCREMENT_M - 1e-9 or wanted >= bottom_d - 1e-9:
+            at_bottom = wanted >= bottom_d - 1e-9
+            if at_bottom or wanted - self.target_d >= INCREMENT_M - 1e-9:
                 self.target_d = wanted
                 self.link.set_position_target_ned(self.north, self.east, self.target_d, None)
-                if wanted >= bottom_d - 1e-9:
+                if at_bottom:
                     self.bottom_s = now
             return Status.RUNNING
         if self.bottom_sync is None and now - self.bottom_s >= ARRIVE_S:
