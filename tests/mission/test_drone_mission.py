@@ -211,6 +211,13 @@ def _set_down_in_the_air(curl_tension_n: float | None, swing_n: float = 0.0, **f
         return record, before, drone.state().position_ned_m[2]
 
 
+def test_set_down_names_the_devices_cables_for_a_load_cable_it_does_not_have() -> None:
+    record, before, after = _set_down_in_the_air(None, load_cables=["c2", "c9"])
+    assert record.status == "failure"
+    assert "no cable 'c9'" in record.message and "c1, c2, c3" in record.message, record.message
+    assert abs(after - before) < 0.05  # refused before it moved the drone
+
+
 def test_set_down_refuses_when_the_arm_holds_nothing() -> None:
     record, before, after = _set_down_in_the_air(None)
     assert record.status == "failure" and "nothing held to set down" in record.message
