@@ -98,6 +98,9 @@ steps:
     speed_m_s: 0.05 m/s
     max_descent_m: 0.6 m
     unload_fraction: 0.15   # of the carry's mean tension (live, readings swing ±4 N about 30 N)
+    # felt 2-3 cm after the touch, the arm presses the barrel (hung ~14° off vertical) onto its rim, and
+    # released there it tipped over; from its touch it drops a few mm onto its base and stands
+    back_off_m: 0.05 m
   # release: relax the curling cables and pull the whip cable, which bends the arm the other way
   # and unhooks the handle (relaxed alone, the arm stayed hooked and dragged the barrel off the pad
   # in the climb away), then let the arm hang

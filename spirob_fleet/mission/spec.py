@@ -303,6 +303,8 @@ class SetDownStep(StepBase):
     unload_fraction: float = Field(0.15, gt=0, lt=1, description="set down: the load cables' mean tension "
                                                                    "fell this fraction below the carry's")
     baseline_s: Duration = Field(1.0, gt=0, description="device time the carry's tension is measured")
+    back_off_m: Length = Field(0.0, ge=0, le=0.2, description="hold this far above where the load "
+                                                              "cables felt the surface (felt late)")
 
 
 class ArrayPickStep(StepBase):

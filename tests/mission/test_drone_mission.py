@@ -13,6 +13,7 @@ must rise with it. Also: the barrel kind and the lift evidence.
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -75,6 +76,14 @@ def _set_down_step(**fields) -> dict:
     return {**step, **fields}
 
 
+def _put_down_steps(raw: dict) -> list[dict]:
+    """The mission's put-down steps, as benchmarks/drone_grasp.py flies them."""
+    spec = importlib.util.spec_from_file_location("drone_grasp", ROOT / "benchmarks" / "drone_grasp.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    return bench._put_down_steps(raw)
+
+
 def _run_grasp(step: dict, south_m: float, gust_m_s: float = 0.0, seed: int = 0, climb_m: float = 0.0,
                put_down: dict | None = None):
     """The step from a hover start `south_m` south of the handle (still air unless `gust_m_s`), then a
@@ -110,9 +119,11 @@ def _run_grasp(step: dict, south_m: float, gust_m_s: float = 0.0, seed: int = 0,
                 drone.set_position_target_ned(n, e, d, 0.0)  # back over where it was grasped
                 fleet.sleep(climb_m / 0.5 + 3.0)
                 put_down["carried_z_m"] = fleet.backends["drone_arm"].object_poses()["barrel"][0][2]
-                down = MissionSpec.model_validate({"name": "put_down", "steps": [_set_down_step()]})
-                put_down["record"] = MissionEngine(down, fleet, drones={"drone": drone}).run().records(
-                    "set_down")[0]
+                # the mission's own put-down: its set_down, the release, the let-go
+                down = MissionSpec.model_validate({"name": "put_down", "steps": _put_down_steps(raw)})
+                ran = MissionEngine(down, fleet, drones={"drone": drone}).run()
+                put_down["record"], put_down["outcome"] = ran.records("set_down")[0], ran.outcome
+                put_down["held_down_m"] = drone.state().position_ned_m[2] - d
                 position, quat = fleet.backends["drone_arm"].object_poses()["barrel"]
                 put_down["z_m"], put_down["tilt_deg"] = float(position[2]), tilt_deg(quat)
     return result, measured, rise
@@ -159,13 +170,17 @@ def test_a_grasp_the_cables_call_held_lifts_the_barrel_with_the_drone(south_m: f
         assert m["attempts"][-1]["held"] is True
         assert m["attempts"][-1]["sim_contact_force_n"] > 0  # the scene: the arm presses on the barrel
         assert rise > 0.8 * 0.5
-        # … and the set_down, lowering until the curl cables feel the pad take it, stands it on the pad
+        # … and the put-down, lowering until the curl cables feel the pad take it and releasing it
+        # back_off_m above that point, stands it on the pad
         record = put_down["record"]
-        assert record.status == "success", record.message
+        assert record.status == "success" and put_down["outcome"] == "success", record.message
         assert put_down["carried_z_m"] > 0.05  # back at the grasp's height it hung in the air
         assert abs(put_down["z_m"]) < 0.02 and put_down["tilt_deg"] < 10.0  # down, standing
         assert record.measured["set_down_tension_n"] < 0.9 * record.measured["carry_tension_n"]
         assert record.measured["descent_m"] < put_down["carried_z_m"] + 0.1  # it stopped at the pad
+        back_off = record.measured["felt_descent_m"] - record.measured["descent_m"]
+        assert back_off == pytest.approx(0.05, abs=1e-3)  # the mission's back_off_m
+        assert put_down["held_down_m"] == pytest.approx(record.measured["descent_m"], abs=0.03)
     else:
         assert "not held" in result.reason or "moved" in result.reason
 

@@ -15,13 +15,18 @@ mission's, taken once), and every tick records where the drone is then:
    `max_descent_m`;
 3. *set down* — the load cables' mean tension over the last WINDOW_S of readings of the descent
    `unload_fraction` below the carry's (UNLOADED_READINGS fresh readings in a row). The drone goes
-   back to where it was when the first of them was stamped and holds there; the step succeeds once
-   it is there. On hardware and in-process that is where it is (a few mm). A simulation slower than
-   real time sends the readings of the hover and the descent late, after the drone has gone on down
-   (at most to `max_descent_m`; its soft arm presses on the load meanwhile), and the step waits for
-   them. It does not wait for the simulation to catch up before it starts, nor before each step down:
-   every such wait ends r⁻¹ times further behind for a simulation at r× real time (live at r ≈ 0.65,
-   a first version of this step was still lowering after 460 s);
+   back to `back_off_m` above where it was when the first of them was stamped and holds there; the
+   step succeeds once it is there. (The judgement lags the touch: a mean over WINDOW_S falls 15 % some
+   0.5 s after the load first rests, 2–3 cm lower at 0.05 m/s, and there the arm presses it onto
+   whatever touched first. Measured, issue #14: of 2 barrels in 50 trials that tipped over at the
+   release, one, hung 14° off vertical, had been pressed onto its rim; released 5 cm back up it fell a
+   few mm onto its base and stood. The other was dragged 12 cm by a gust first and tipped either way.)
+   On hardware and in-process the drone is where its readings were taken (a few mm). A simulation
+   slower than real time sends the readings of the hover and the descent late, after the drone has
+   gone on down (at most to `max_descent_m`; its soft arm presses on the load meanwhile), and the
+   step waits for them. It does not wait for the simulation to catch up before it starts, nor before
+   each step down: every such wait ends r⁻¹ times further behind for a simulation at r× real time
+   (live at r ≈ 0.65, a first version of this step was still lowering after 460 s);
 4. *bottom* — a target lowered `max_descent_m` with nothing felt: once the arm's telemetry has caught
    up with the drone's arrival there, and still nothing, the step fails with the drone held (nothing
    took the load: no surface within reach).
@@ -150,6 +155,7 @@ class SetDownBehaviour(Behaviour):
 
     def _judge(self, ctx: MissionContext, stamp: float, tension_n: float) -> Status | None:
         """One reading: into the carry's baseline (taken in the hover), or judged (taken in the descent)."""
+        step = self.step
         taken_s = stamp - self.offset_s
         if taken_s < self.baseline_from_s:
             return None  # from before the step (or the pause)
@@ -163,7 +169,7 @@ class SetDownBehaviour(Behaviour):
             if not self.samples:
                 return None  # no reading from the hover: nothing to judge by (the bottom fails the step)
             self.carry_n = sum(self.samples) / len(self.samples)
-            self.threshold_n = (1.0 - self.step.unload_fraction) * self.carry_n
+            self.threshold_n = (1.0 - step.unload_fraction) * self.carry_n
             self.measured["carry_tension_n"] = round(self.carry_n, 2)
             if self.carry_n < MIN_CARRY_TENSION_N:
                 self.link.hold_here()
@@ -178,10 +184,12 @@ class SetDownBehaviour(Behaviour):
         if self.unloaded < UNLOADED_READINGS:
             return None
         # felt: back to where the drone was when the first unloaded reading was taken, and hold there
-        self.set_down_d = self._down_at(self.first_unloaded_s)
+        felt_d = self._down_at(self.first_unloaded_s)
+        self.set_down_d = felt_d - step.back_off_m
         self.link.set_position_target_ned(self.north, self.east, self.set_down_d, None)
         self.measured.update(set_down_tension_n=round(mean_n, 2),
                              felt_late_s=round(max(0.0, ctx.now_s() - self.first_unloaded_s), 2),
+                             felt_descent_m=round(felt_d - self.start_d, 3),
                              descent_m=round(self.set_down_d - self.start_d, 3),
                              deepest_descent_m=round(max(self.history_d) - self.start_d, 3))
         self.tension_n, self.return_s = mean_n, ctx.now_s()
@@ -190,8 +198,9 @@ class SetDownBehaviour(Behaviour):
     def _returning(self, ctx: MissionContext) -> Status:
         down = self.link.state().position_ned_m[2]
         if abs(down - self.set_down_d) <= THERE_M:
+            back = f", held {self.step.back_off_m:.2f} m back up" if self.step.back_off_m else ""
             return self.succeed(f"set down after {self.set_down_d - self.start_d:.2f} m: the load cables "
-                                f"fell from {self.carry_n:.1f} N to {self.tension_n:.1f} N")
+                                f"fell from {self.carry_n:.1f} N to {self.tension_n:.1f} N{back}")
         if ctx.now_s() - self.return_s > RETURN_WALL_S:
             return self.fail(f"the drone did not get back to the set-down point ({self.set_down_d:.2f} m "
                              f"down) in {RETURN_WALL_S:g} s: it is at {down:.2f} m")
