@@ -66,7 +66,11 @@ steps:
     min_standoff_m: 0.12 m
     step_m: 0.01 m            # the catch is ~3 cm deep: a step of 2 cm jumps across it
     above_m: 1.06 m
-    attempts: 8
+    # One whip catches the handle in ~45 % of tries at a hover in the catch band, and in ~27 % under
+    # gusts of ~1 m/s (1σ), whatever the standoff within 0.08-0.17 m (344 whips of three benchmark runs,
+    # benchmarks/results/drone_grasp*.json): the catch is a chaotic outcome, retried, not aimed. At
+    # 27 % a whip, 8 whips all miss 8 % of the time, 12 whips 2 %.
+    attempts: 12
     whip_cable: c1
     curl_cables: [c2, c3]
     throw_tension_n: 30 N
