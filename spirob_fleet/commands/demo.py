@@ -33,10 +33,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add `demo` to the CLI."""
     p = sub.add_parser(
         "demo",
-        help="start the simulated fleet and run the drone, array-gripper and octopus missions",
-        description="Starts the whole simulated fleet (`spirob-fleet up`), runs the drone hover-and-grasp "
-        "mission, an array pick cycle and an octopus grasp with the 2-cable arm, prints a summary and says "
-        "how to open the runs in rerun.",
+        help="run the octopus, drone and array-gripper missions on the simulated fleet",
+        description="Runs the octopus grasp with the 2-cable arm and the drone hover-and-grasp mission, "
+        "each on a simulated fleet of its own devices (`spirob-fleet up --only …`), then an array pick cycle "
+        "in-process on simulated time; prints a summary and says how to open the runs in rerun.",
     )
     p.add_argument("missions", nargs="*", type=Path, help="mission files (default: the three demo missions)")
     p.add_argument("--devices", type=Path, default=Path("devices"))
@@ -113,6 +113,35 @@ def _connect(endpoint: str, up: subprocess.Popen, log_path: Path, deadline: floa
             time.sleep(0.3)
 
 
+@contextlib.contextmanager
+def _live_fleet(chosen: list[tuple[Path, Any]], args: argparse.Namespace, log_name: str) -> Any:
+    """`spirob-fleet up` of these device files (FLEET_NICE below this process), a client once every
+    agent answers, and the fleet stopped on the way out."""
+    from spirob_fleet.device_config import DeviceKind
+
+    agents = [c.name for _, c in chosen if c.kind is not DeviceKind.DRONE]
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    log_path = args.runs_dir / log_name
+    t0 = time.monotonic()
+    print(f"starting the simulated fleet ({len(chosen)} devices) on {endpoint}; its log: {log_path}")
+    with open(log_path, "w") as log:
+        up = subprocess.Popen(
+            [sys.executable, "-m", "spirob_fleet.cli", "up", "--only", *(str(p) for p, _ in chosen),
+             "--listen", endpoint, "--runs-dir", str(args.runs_dir)],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            preexec_fn=_lower_priority,
+        )
+    try:
+        with _connect(endpoint, up, log_path, time.monotonic() + args.startup_timeout_s) as client:
+            client.wait_for_devices(agents, timeout_s=args.startup_timeout_s)
+            print(f"fleet up in {time.monotonic() - t0:.1f} s: {', '.join(client.devices())}")
+            yield client
+    finally:
+        _stop(up)
+
+
 def _run_local(spec: Any, devices_dir: Path, runs_dir: Path, observers: list[Any], source: str) -> Any:
     """A mission on an in-process fleet of its devices, in a run folder with its step recording."""
     from spirob_fleet.device_config import load_device_file
@@ -145,7 +174,7 @@ def _run_local(spec: Any, devices_dir: Path, runs_dir: Path, observers: list[Any
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo; exit code 0 when every mission succeeded."""
-    from spirob_fleet.device_config import DeviceKind, load_device_file
+    from spirob_fleet.device_config import load_device_file
     from spirob_fleet.mission.live import run_mission_live
     from spirob_fleet.mission.observers import ProgressPrinter
     from spirob_fleet.mission.spec import load_mission
@@ -158,60 +187,28 @@ def run(args: argparse.Namespace) -> int:
     slow = set() if args.live_all else set(SLOW_DEVICES)
     live = [(p, spec) for p, spec in specs if not slow & set(spec.devices())]
     local = [(p, spec) for p, spec in specs if slow & set(spec.devices())]
-    # the live fleet is the devices the live missions name, not every file: on a 2-core machine each
-    # idle simulation costs 10-60 % of a core (the octopus mission alone needs only planar_arm, and the
-    # array mission's rigid_arm runs in-process with its gripper)
-    needed = {name for _, spec in live for name in spec.devices()}
     loaded = [(p, load_device_file(p)) for p in paths]
-    chosen = [(p, c) for p, c in loaded if c.name in needed]
-    if not chosen:  # every mission runs in-process: the live fleet is still started, as before
-        chosen = [(p, c) for p, c in loaded if c.name not in slow]
-    configs = [c for _, c in chosen]
-    agents = [c.name for c in configs if c.kind is not DeviceKind.DRONE]
     args.runs_dir.mkdir(parents=True, exist_ok=True)
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
-    log_path = args.runs_dir / "demo-fleet.log"
     t0 = time.monotonic()
-    print(f"starting the simulated fleet ({len(configs)} devices) on {endpoint}; its log: {log_path}")
-    with open(log_path, "w") as log:
-        up = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "spirob_fleet.cli",
-                "up",
-                "--only",
-                *(str(p) for p, _ in chosen),
-                "--listen",
-                endpoint,
-                "--runs-dir",
-                str(args.runs_dir),
-            ],
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-            preexec_fn=_lower_priority,
-        )
     results = []
-    try:
-        with _connect(endpoint, up, log_path, time.monotonic() + args.startup_timeout_s) as client:
-            client.wait_for_devices(agents, timeout_s=args.startup_timeout_s)
-            print(f"fleet up in {time.monotonic() - t0:.1f} s: {', '.join(client.devices())}")
-            for path, spec in live:
-                print(f"\n=== mission {spec.name} ({path}, live fleet)")
-                result = run_mission_live(
-                    spec,
-                    client,
-                    runs_dir=args.runs_dir,
-                    devices_dir=args.devices,
-                    observers=[ProgressPrinter(leaves_only=True)],
-                    preflight_timeout_s=30.0,
-                    source=str(path),
-                )
-                results.append((path, result))
-    finally:
-        _stop(up)
-    for path, spec in local:  # after the live fleet has stopped: the whole machine for the slow model
+    for path, spec in live:
+        # a fleet of this mission's devices alone: on a 2-core machine each idle simulation costs
+        # 10-60 % of a core, and the drone arm's, slower than real time, fell further behind beside the
+        # idle planar arm's (issue #14: ~0.4x real time in the demo, ~0.65x alone)
+        chosen = [(p, c) for p, c in loaded if c.name in spec.devices()]
+        with _live_fleet(chosen, args, f"demo-fleet-{spec.name}.log") as client:
+            print(f"\n=== mission {spec.name} ({path}, live fleet)")
+            result = run_mission_live(
+                spec,
+                client,
+                runs_dir=args.runs_dir,
+                devices_dir=args.devices,
+                observers=[ProgressPrinter(leaves_only=True)],
+                preflight_timeout_s=30.0,
+                source=str(path),
+            )
+            results.append((path, result))
+    for path, spec in local:  # after the live fleets have stopped: the whole machine for the slow model
         print(f"\n=== mission {spec.name} ({path}, in-process on simulated time)")
         observers = [ProgressPrinter(leaves_only=True)]
         results.append((path, _run_local(spec, args.devices, args.runs_dir, observers, str(path))))

@@ -33,7 +33,11 @@ def test_demo_starts_the_fleet_runs_a_mission_and_says_how_to_look_at_it(tmp_pat
     )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     out = proc.stdout
-    assert "fleet up in" in out and "=== mission octopus_grasp" in out
+    assert "=== mission octopus_grasp" in out
+    # the mission's fleet is its own devices, not every device file (idle simulations slow the others)
+    fleets = [line for line in out.splitlines() if line.startswith("fleet up in")]
+    assert len(fleets) == 1 and fleets[0].endswith(": planar_arm"), fleets
+    assert (runs / "demo-fleet-octopus_grasp.log").is_file()
     assert "SUCCESS  octopus_grasp" in out and "grasp_held = True" in out
     run_dirs = [d for d in runs.iterdir() if d.is_dir()]
     assert len(run_dirs) == 1
