@@ -85,11 +85,13 @@ def _put_down_steps(raw: dict) -> list[dict]:
 
 
 def _run_grasp(step: dict, south_m: float, gust_m_s: float = 0.0, seed: int = 0, climb_m: float = 0.0,
-               put_down: dict | None = None):
+               put_down: dict | None = None, seen_moved_m: tuple[int, float] | None = None):
     """The step from a hover start `south_m` south of the handle (still air unless `gust_m_s`), then a
     climb of `climb_m`. Returns (result, the step's measured values, the barrel's rise in the climb).
     With `put_down` (filled in here), a held barrel is then flown back down by the climb and set down
-    by the mission's set_down step: its record, and the barrel's height and tilt after it."""
+    by the mission's set_down step: its record, and the barrel's height and tilt after it. With
+    `seen_moved_m` (k, d), the barrel is read d m further east from its k-th reading on (as a camera
+    sees a barrel a whip knocked away; the simulated barrel stays where it is)."""
     from spirob_fleet.device_config import load_device_file
     from spirob_fleet.drone.dynamics import Multirotor
     from spirob_fleet.drone.sim_time import SimTimeDrone
@@ -105,7 +107,21 @@ def _run_grasp(step: dict, south_m: float, gust_m_s: float = 0.0, seed: int = 0,
     drone = SimTimeDrone(vehicle, start)
     spec = MissionSpec.model_validate({**raw, "steps": [raw["steps"][0], step]})
     arm = load_device_file(ROOT / "devices" / "drone_arm.yaml")
-    with LocalFleet([arm], vehicles={"drone": drone}) as fleet:
+
+    class Seen(LocalFleet):
+        """The scene's poses, the barrel's moved east by seen_moved_m[1] from the seen_moved_m[0]-th read."""
+
+        readings = 0
+
+        def object_poses(self, device: str) -> dict:
+            poses = super().object_poses(device)
+            Seen.readings += 1
+            if seen_moved_m is None or Seen.readings < seen_moved_m[0]:
+                return poses
+            (x, y, z), q = poses["barrel"]
+            return {**poses, "barrel": ((x + seen_moved_m[1], y, z), q)}
+
+    with Seen([arm], vehicles={"drone": drone}) as fleet:
         result = MissionEngine(spec, fleet, drones={"drone": drone}).run()
         measured = result.records("whip_grasp")[0].measured
         z0 = fleet.backends["drone_arm"].object_poses()["barrel"][0][2]
@@ -146,6 +162,27 @@ def test_a_barrel_out_of_reach_is_a_miss_the_cables_tell_and_the_next_whip_steps
     assert second["offset_m"][0] == pytest.approx(first["offset_m"][0] - step_m)
     assert second["hover_ned_m"][0] == pytest.approx(first["hover_ned_m"][0] + step_m, abs=1e-3)  # closer
     assert first["target_readings"] >= 5  # the hover point came from the mean of several readings
+
+
+@pytest.mark.parametrize("moved_m", [0.5, 1.2])
+def test_a_barrel_seen_knocked_a_little_way_is_aimed_at_where_it_stands_and_far_away_ends_the_step(
+        moved_m: float) -> None:
+    """A whip that meets the barrel's body knocks it 0.35-0.40 m: the next whip is planned from where it
+    is seen now (its readings' mean starts again there). Seen more than MOVED_M (1 m) from its first
+    reading, it was knocked away (or the reading is wrong): the step ends and says so."""
+    step = _grasp_step(standoff_m="0.40 m", attempts=2, empty_curl_length_m=EMPTY_CURL_M)
+    result, m, _ = _run_grasp(step, south_m=0.5, seen_moved_m=(12, moved_m))
+    if moved_m > 1.0:
+        assert result.outcome == "failure", result.reason
+        assert "moved 1.20 m since the first whip (knocked away?)" in result.reason, result.reason
+        return
+    assert result.outcome == "failure" and "not held after 2 whips" in result.reason, result.reason
+    barrel = next(o for o in _mission_steps()["scene"]["drone_arm"] if o["kind"] == "barrel")
+    first, second = m["attempts"]
+    assert first["target_enu_m"][0] == pytest.approx(barrel["position_m"][0], abs=1e-3)  # before it moved
+    # the next whip aimed at where it was seen after it moved
+    assert second["target_enu_m"][0] == pytest.approx(barrel["position_m"][0] + moved_m, abs=1e-3)
+    assert second["hover_ned_m"][1] == pytest.approx(barrel["position_m"][0] + moved_m, abs=1e-3)
 
 
 SEEDED_STARTS = (0.22,)

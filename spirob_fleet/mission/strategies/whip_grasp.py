@@ -7,7 +7,8 @@ DroneLink and the simulated-time vehicle alike) and drives the 3-cable arm:
    perception source; its 1σ error per reading is `target_error_m`): the mean of its readings while
    it stands still (whip_target.TargetEstimate, read every 0.2 s while the drone flies and the arm
    hangs), `standoff_m` before it along the whip (north at yaw 0) and `above_m` above it, plus the
-   offset the last miss asked for; a target knocked away (MOVED_M) or over (TIPPED_DEG) ends the step;
+   offset the last miss asked for; a target knocked a little way is aimed at where it stands now
+   (the mean starts again from there), one knocked away (MOVED_M) or over (TIPPED_DEG) ends the step;
 2. *approach* — fly to `clear_m` above the hover point (the arm clear of the target) while the
    cables straighten and the target is read (at least MIN_READINGS times), descend, and hang limp
    for `settle_s` of the arm's own clock; the whip starts once the drone is within `tolerance_m` of
@@ -60,8 +61,11 @@ SETTLE_WALL_S = 15.0
 """A whip waits at most this long (mission time) for gusts to bring the drone within `tolerance_m`."""
 FLY_WALL_S = 60.0
 """A flight leg that has not arrived in this much mission time fails the step."""
-MOVED_M = 0.3
-"""The target moved this far since the first reading: knocked away (or the reading is wrong)."""
+MOVED_M = 1.0
+"""The target moved this far since the first reading: knocked away (or the reading is wrong). Nearer,
+the next whip is planned from where it stands now. Measured (issue #14): a whip that meets the barrel's
+body knocks the 0.5 kg barrel 0.35-0.40 m: 4 trials of four benchmark runs (~190 trials) ended there
+when this was 0.3 m, with whips left to plan from where it stood."""
 MIN_READINGS = 5
 """The drone descends to the hover point once the target's mean has this many readings (whip_target)."""
 TIPPED_DEG = 45.0
