@@ -57,7 +57,12 @@ def _in_background(engine: MissionEngine) -> tuple[threading.Thread, list]:
 
 
 def _wait_moving(link, timeout_s: float = 60.0) -> None:
-    assert link.wait_for(lambda s: s.speed_m_s > 1.0 and -s.position_ned_m[2] > 1.5, timeout_s) is not None
+    """Until the drone flies the go-to north (> 1 m/s, 0.5 m out): the take-off's climb is as fast, and
+    a pause or an abort then would land in the take-off, not in the go-to the test is about."""
+    def flying_north(s) -> bool:
+        return s.speed_m_s > 1.0 and s.position_ned_m[0] > 0.5 and -s.position_ned_m[2] > 1.5
+
+    assert link.wait_for(flying_north, timeout_s) is not None
 
 
 def _goto_threads() -> list[threading.Thread]:
