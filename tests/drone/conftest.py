@@ -99,7 +99,19 @@ class DroneFleet:
     def holds_at(self, radius_m: float = 0.5, duration_s: float = 2.0) -> tuple[float, float, float]:
         """The point the drone holds (its agent's setpoint, published as the state's target): the vehicle
         comes to rest within radius_m of it (a moving drone overshoots, then returns) and stays there
-        for duration_s."""
+        for duration_s. The agent's cancel of its actions (an abort's or a pause's hold, handled on its
+        own thread, can land after the mission has returned) ends every wait on its link, this
+        observer's too: then it looks again, from the target published after it."""
+        from spirob_fleet.drone.errors import Cancelled
+
+        for _ in range(3):
+            try:
+                return self._holds_at_once(radius_m, duration_s)
+            except Cancelled:
+                continue
+        return self._holds_at_once(radius_m, duration_s)
+
+    def _holds_at_once(self, radius_m: float, duration_s: float) -> tuple[float, float, float]:
         client, link = self.client, self.link
         seen = client.stats["drone"].received  # a sample published after the hold, not one from before it
         client.wait_until(lambda: client.stats["drone"].received >= seen + 2, 5.0, "fresh drone telemetry")

@@ -65,6 +65,21 @@ def _wait_moving(link, timeout_s: float = 60.0) -> None:
     assert link.wait_for(flying_north, timeout_s) is not None
 
 
+def _watch(link, predicate, timeout_s: float):
+    """link.wait_for, looked at again after a Cancelled: the agent's cancel of its actions (the
+    mission's safe pass, handled on the agent's own thread, can land after the mission returned) ends
+    every wait on its link, this observer's too."""
+    from spirob_fleet.drone.errors import Cancelled
+
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            return link.wait_for(predicate, max(0.0, deadline - time.monotonic()))
+        except Cancelled:
+            if time.monotonic() >= deadline:
+                return None
+
+
 def _goto_threads() -> list[threading.Thread]:
     """The mission's go-to step thread and the agent's go-to action thread, while alive."""
     names = ("drone-goto", "drone-action-goto")
@@ -86,7 +101,7 @@ def test_abort_during_a_goto_holds_the_drone_and_ends_the_goto(fleet) -> None:
     result = out[0]
     assert result.outcome == "aborted"
     assert result.root.measured["drones_made_safe"] == {"drone": "hold"}
-    assert _goto_threads() == []  # the go-to's call was cancelled, its thread ended
+    wait_for(lambda: _goto_threads() == [], "the go-to cancelled, its thread ended", 5.0)
     assert _link_threads() == 1  # one link, the agent's
     assert not fleet.agent.action_running()
     assert fleet.drone.state().mode == "guided"  # the mission side sees it through the agent
@@ -101,8 +116,8 @@ def test_a_step_timeout_does_the_missions_on_failure_action(fleet) -> None:
     result = engine.run()
     assert result.outcome == "failure" and "timed out" in result.reason
     assert result.root.measured["drones_made_safe"] == {"drone": "land"}
-    assert _goto_threads() == []
-    assert link.wait_for(lambda s: s.mode == "land", 10.0) is not None
+    wait_for(lambda: _goto_threads() == [], "the go-to ended", 5.0)
+    assert _watch(link, lambda s: s.mode == "land", 10.0) is not None
 
 
 def test_a_failed_drone_step_does_the_missions_on_failure_action(fleet) -> None:
@@ -114,7 +129,7 @@ def test_a_failed_drone_step_does_the_missions_on_failure_action(fleet) -> None:
     assert result.outcome == "failure" and "hold too tight" in result.reason
     assert result.records("drone")[-1].measured["error"] == "NotConfirmed"
     assert result.root.measured["drones_made_safe"] == {"drone": "rtl"}
-    assert link.wait_for(lambda s: s.mode == "rtl", 10.0) is not None
+    assert _watch(link, lambda s: s.mode == "rtl", 10.0) is not None
 
 
 def test_pause_holds_the_drone_and_resume_finishes_the_goto(fleet) -> None:
