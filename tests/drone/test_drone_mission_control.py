@@ -62,13 +62,13 @@ def _wait_moving(link, timeout_s: float = 60.0) -> None:
     def flying_north(s) -> bool:
         return s.speed_m_s > 1.0 and s.position_ned_m[0] > 0.5 and -s.position_ned_m[2] > 1.5
 
-    assert link.wait_for(flying_north, timeout_s) is not None
+    assert _watch(link, flying_north, timeout_s) is not None  # the go-to starting cancels waits too
 
 
 def _watch(link, predicate, timeout_s: float):
-    """link.wait_for, looked at again after a Cancelled: the agent's cancel of its actions (the
-    mission's safe pass, handled on the agent's own thread, can land after the mission returned) ends
-    every wait on its link, this observer's too."""
+    """link.wait_for, looked at again after a Cancelled: the agent cancels the action in flight when
+    the next one starts, and on the mission's safe pass (on the agent's own thread: it can land after
+    the mission returned). DroneLink.cancel ends every wait on the link, this observer's too."""
     from spirob_fleet.drone.errors import Cancelled
 
     deadline = time.monotonic() + timeout_s
