@@ -12,12 +12,13 @@
 # Status (17 Dec 2026, benchmarks/drone_grasp.py, the whole chain on simulated time from hover starts
 # drawn over 0.08-0.35 m south and ±0.10 m across, 2 cm noise, gusts ≤ 1 m/s, yaw ±20°): with the fixed
 # put-down, 46/50 on fresh seed 3843237551 (mujoco 4.1.0) and 41/50 on fresh seed 3746513909 (4.0.1);
-# with set_down, 43/50 on fresh seed 1872153528 (4.1.0). Successes took 1-7 whips.
+# with set_down, 43/50 on fresh seed 1872153528 (4.1.0); with its 5 cm back-off and 12 whips (code
+# 1141b3d, before the 1 m knock limit), 45/50 on fresh seed 2185209092 and 45/50 on fresh seed 989200154 (4.1.0); successes took 1-10 whips.
 # Live (`spirob-fleet up --only devices/drone.yaml devices/drone_arm.yaml`, then this mission): 10/10 in
-# a row with the fixed put-down (92-486 s a run); the demo (`./scripts/demo`) with set_down: 4 of 5
-# runs (the fifth stopped after 20 min in the grasp: the arm's simulation, at ~0.4x real time here,
-# fell 600 s behind the drone over four whips). Steps that act on or judge the arm's physics wait for
-# a lagging simulation to reach the drone's time (spirob_fleet/mission/device_sync.py).
+# a row with the fixed put-down (92-486 s a run); the demo (`./scripts/demo`, e09e8fc): 5 of 5 runs
+# (1-4 whips, 121-1017 s; in the 4-whip run the arm's simulation, at ~0.5x real time, was 442 s behind
+# the drone at the set-down, under the agent's 600 s lag cap). Steps that act on or judge the arm's
+# physics wait for a lagging simulation to reach the drone's time (spirob_fleet/mission/device_sync.py).
 # The arm's simulation uses pyramidal friction cones (devices/drone_arm.yaml; ~2x faster) and its
 # mount follows the drone's poses tick by tick on their own stamps (backends/mount_path.py).
 # The grasp is measured, not assumed: whip_grasp tells a hold from a miss by the curl cables, and
