@@ -6,6 +6,7 @@ import os
 import socket
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -95,6 +96,20 @@ class DroneFleet:
     agent: object
     client: object
     drone: object
+
+    def watch(self, predicate, timeout_s: float):
+        """link.wait_for as an observer: looked at again after a Cancelled. The agent cancels the action
+        in flight when the next one starts and on the mission's safe pass (on its own thread: that can
+        land after the mission returned), and DroneLink.cancel ends every wait on the link."""
+        from spirob_fleet.drone.errors import Cancelled
+
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                return self.link.wait_for(predicate, max(0.0, deadline - time.monotonic()))
+            except Cancelled:
+                if time.monotonic() >= deadline:
+                    return None
 
     def holds_at(self, radius_m: float = 0.5, duration_s: float = 2.0) -> tuple[float, float, float]:
         """The point the drone holds (its agent's setpoint, published as the state's target): the vehicle

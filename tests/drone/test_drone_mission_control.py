@@ -56,28 +56,13 @@ def _in_background(engine: MissionEngine) -> tuple[threading.Thread, list]:
     return thread, out
 
 
-def _wait_moving(link, timeout_s: float = 60.0) -> None:
+def _wait_moving(fleet, timeout_s: float = 60.0) -> None:
     """Until the drone flies the go-to north (> 1 m/s, 0.5 m out): the take-off's climb is as fast, and
     a pause or an abort then would land in the take-off, not in the go-to the test is about."""
     def flying_north(s) -> bool:
         return s.speed_m_s > 1.0 and s.position_ned_m[0] > 0.5 and -s.position_ned_m[2] > 1.5
 
-    assert _watch(link, flying_north, timeout_s) is not None  # the go-to starting cancels waits too
-
-
-def _watch(link, predicate, timeout_s: float):
-    """link.wait_for, looked at again after a Cancelled: the agent cancels the action in flight when
-    the next one starts, and on the mission's safe pass (on the agent's own thread: it can land after
-    the mission returned). DroneLink.cancel ends every wait on the link, this observer's too."""
-    from spirob_fleet.drone.errors import Cancelled
-
-    deadline = time.monotonic() + timeout_s
-    while True:
-        try:
-            return link.wait_for(predicate, max(0.0, deadline - time.monotonic()))
-        except Cancelled:
-            if time.monotonic() >= deadline:
-                return None
+    assert fleet.watch(flying_north, timeout_s) is not None  # the go-to starting cancels waits too
 
 
 def _goto_threads() -> list[threading.Thread]:
@@ -95,7 +80,7 @@ def test_abort_during_a_goto_holds_the_drone_and_ends_the_goto(fleet) -> None:
     link = fleet.link
     engine = _engine(fleet, *UP, FAR)
     thread, out = _in_background(engine)
-    _wait_moving(link)
+    _wait_moving(fleet)
     engine.abort("operator")
     thread.join(30.0)
     result = out[0]
@@ -111,17 +96,15 @@ def test_abort_during_a_goto_holds_the_drone_and_ends_the_goto(fleet) -> None:
 
 
 def test_a_step_timeout_does_the_missions_on_failure_action(fleet) -> None:
-    link = fleet.link
     engine = _engine(fleet, *UP, {**FAR, "timeout_s": 1.0}, on_failure="land")
     result = engine.run()
     assert result.outcome == "failure" and "timed out" in result.reason
     assert result.root.measured["drones_made_safe"] == {"drone": "land"}
     wait_for(lambda: _goto_threads() == [], "the go-to ended", 5.0)
-    assert _watch(link, lambda s: s.mode == "land", 10.0) is not None
+    assert fleet.watch(lambda s: s.mode == "land", 10.0) is not None
 
 
 def test_a_failed_drone_step_does_the_missions_on_failure_action(fleet) -> None:
-    link = fleet.link
     # a hold within 1 mm cannot settle (the estimate wanders by centimetres): NotConfirmed, a failure
     strict = {"type": "drone", "name": "hold too tight", "action": "hold", "duration_s": 1.0,
               "tolerance_m": 0.001}
@@ -129,7 +112,7 @@ def test_a_failed_drone_step_does_the_missions_on_failure_action(fleet) -> None:
     assert result.outcome == "failure" and "hold too tight" in result.reason
     assert result.records("drone")[-1].measured["error"] == "NotConfirmed"
     assert result.root.measured["drones_made_safe"] == {"drone": "rtl"}
-    assert _watch(link, lambda s: s.mode == "rtl", 10.0) is not None
+    assert fleet.watch(lambda s: s.mode == "rtl", 10.0) is not None
 
 
 def test_pause_holds_the_drone_and_resume_finishes_the_goto(fleet) -> None:
@@ -137,7 +120,7 @@ def test_pause_holds_the_drone_and_resume_finishes_the_goto(fleet) -> None:
     near = {"type": "drone", "action": "goto", "position_ned_m": [12.0, 0.0, -2.0], "tolerance_m": 0.5}
     engine = _engine(fleet, *UP, near)
     thread, out = _in_background(engine)
-    _wait_moving(link)
+    _wait_moving(fleet)
     engine.pause()
     # the engine holds the drone on its next tick: the agent's go-to action is cancelled
     wait_for(lambda: _goto_threads() == [], "the go-to cancelled by the pause", 10.0)
