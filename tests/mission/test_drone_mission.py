@@ -13,7 +13,6 @@ must rise with it. Also: the barrel kind and the lift evidence.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -27,6 +26,7 @@ import pytest
 from spirob_fleet.drone.frames import tilt_deg
 from spirob_fleet.errors import SceneError
 from spirob_fleet.sim.objects import parse_object, volume_m3
+from tests.benchmark_script import load_benchmark
 from tests.readiness import tcp_listening, wait_for
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -78,10 +78,7 @@ def _set_down_step(**fields) -> dict:
 
 def _put_down_steps(raw: dict) -> list[dict]:
     """The mission's put-down steps, as benchmarks/drone_grasp.py flies them."""
-    spec = importlib.util.spec_from_file_location("drone_grasp", ROOT / "benchmarks" / "drone_grasp.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
-    return bench._put_down_steps(raw)
+    return load_benchmark("drone_grasp")._put_down_steps(raw)
 
 
 def _run_grasp(step: dict, south_m: float, gust_m_s: float = 0.0, seed: int = 0, climb_m: float = 0.0,

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
+
+from tests.benchmark_script import load_benchmark
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -17,10 +17,7 @@ ROOT = Path(__file__).resolve().parents[2]
 @pytest.fixture(scope="module")
 def bench() -> tuple[Any, Any, Any, dict[str, Any]]:
     """grasp_success.py, graspable_area.py, grasp_random.py (benchmarks/ is no package) and the map."""
-    spec = importlib.util.spec_from_file_location("grasp_success", ROOT / "benchmarks" / "grasp_success.py")
-    gs = importlib.util.module_from_spec(spec)
-    sys.modules["grasp_success"] = gs  # as its own loader does: main() hands itself to its siblings
-    spec.loader.exec_module(gs)
+    gs = load_benchmark("grasp_success")
     ga, gr = gs._sibling("graspable_area"), gs._sibling("grasp_random")
     return gs, ga, gr, ga.load_map(ga.RESULT)
 
