@@ -388,8 +388,15 @@ class FleetClient:
         return querier
 
     def activate(self, device: str) -> dict[str, Any]:
-        """configured/inactive → active."""
-        return self.command(device, "activate")
+        """configured/inactive → active. Returns once the device's telemetry shows it: the sample
+        received before may still say inactive (a lagging simulation's tick is long, and the previous
+        sample may be in flight), and a caller that judges the device by it would see it stopped."""
+        result = self.command(device, "activate")
+        seq = result.get("telemetry_seq")
+        if seq is not None:
+            self.wait_until(lambda: (s := self.latest.get(device)) is not None and s.seq >= seq,
+                            COMMAND_TIMEOUT_S, f"{device}'s telemetry after its activation")
+        return result
 
     def deactivate(self, device: str) -> dict[str, Any]:
         """active → inactive (safe state)."""

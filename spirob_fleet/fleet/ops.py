@@ -172,8 +172,10 @@ class OpHandler:
 
     # --- lifecycle ---------------------------------------------------------------------------------
     def _activate(self, req: rq.ActivateRequest, events: list[Event]) -> dict:
+        """Activate; `telemetry_seq` is the first telemetry sample that shows it (the tick numbers its
+        samples under the same lock), so a client can tell a stale sample from the device's answer."""
         self.agent.backend.activate()
-        return {}
+        return {"telemetry_seq": self.agent.seq}
 
     def _estop(self, req: rq.EstopRequest, events: list[Event]) -> dict:
         """The acknowledged emergency stop: done when this reply leaves (spirob-fleet cmd all estop)."""

@@ -103,6 +103,20 @@ def test_a_lagging_simulation_keeps_serving_and_its_watchdog_waits_for_the_clien
     assert base_z > base_z0 + 0.05
 
 
+def test_activate_returns_once_the_telemetry_shows_the_device_active(slow_arm):
+    """A lagging simulation's tick is long, so the sample the client holds right after an `activate`
+    may still say inactive; a mission step that judged the device by it failed at once with "stopped
+    under the step" (CI, under load). The activation is answered with the first sample that shows it."""
+    fleet = slow_arm
+    fleet.deactivate("drone_arm")
+    fleet.wait_for_state("drone_arm", lambda s: s.lifecycle is Lifecycle.INACTIVE, timeout_s=30)
+    for _ in range(5):
+        fleet.activate("drone_arm")
+        assert fleet.state("drone_arm").lifecycle is Lifecycle.ACTIVE
+        fleet.deactivate("drone_arm")
+        fleet.wait_for_state("drone_arm", lambda s: s.lifecycle is Lifecycle.INACTIVE, timeout_s=30)
+
+
 class _DeviceClockAtStart:
     """An observer: the device clock (the simulation's stamp plus its lag) when the named step starts."""
 
@@ -149,6 +163,7 @@ def test_a_cables_step_acts_only_once_the_lagging_simulation_has_caught_up(slow_
                 seen.append((s.stamp_s, tuple(getattr(m, "value", m) for m in s.modes)))
 
     fleet.command("drone_arm", "catch_up")  # as `mission run` does: not the backlog of the test before
+    since = fleet.event_count
     at_start = _DeviceClockAtStart(fleet, "release")
     watcher = threading.Thread(target=watch, daemon=True)
     watcher.start()
@@ -158,7 +173,8 @@ def test_a_cables_step_acts_only_once_the_lagging_simulation_has_caught_up(slow_
         stop.set()
         watcher.join()
         fleet.release("drone_arm")
-    assert result.outcome == "success", result.reason
+    events = [e for n, e in list(fleet.events) if n >= since and e.get("device") == "drone_arm"]
+    assert result.outcome == "success", (result.reason, [(e["kind"], e.get("message")) for e in events])
     release = result.records("cables")[1]
     assert at_start.lag_s > 0.2  # the premise: the simulation lagged when the step started
     held = next(i for i, (_, modes) in enumerate(seen) if all(m == "position" for m in modes))
