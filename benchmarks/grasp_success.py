@@ -137,6 +137,25 @@ def _quat_mul(a: list[float], b: list[float]) -> list[float]:
     ]
 
 
+def object_size_m(name: str) -> float:
+    """'kind:size_m' → its size (m; 0.05 when not given, as object_spec)."""
+    _, _, size = name.partition(":")
+    return float(size) if size else 0.05
+
+
+def store_f1_map(store_dir: str, area_path: Path) -> str:
+    """Put the map's F1⁰ rule (octopus_map.py) in the run's device calibration, as
+    `graspable_area.py --save-calibration` does for a device; its source."""
+    from spirob_fleet.mission.calibration import CalibrationStore
+    from spirob_fleet.mission.strategies.octopus_map import CALIBRATION_KEY, MapRule
+
+    area = json.loads(area_path.read_text())
+    source = f"{area_path.name} ({area.get('commit', 'commit unknown')})"
+    rule = MapRule.from_area_points(area["points"], source)
+    CalibrationStore(store_dir).update(DEVICE, {CALIBRATION_KEY: rule.to_calibration()})
+    return source
+
+
 def parse_position(text: str) -> tuple[float, float]:
     """'p_m,alpha_deg' → (p m, α rad)."""
     p, _, a = text.partition(",")
@@ -220,7 +239,8 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
     obj.update(name="target", position_m=[p * math.cos(alpha), p * math.sin(alpha), z])
     given = job.get("given_xy_m")  # the position the strategy is told (a camera's, with its error)
     target = {"object": "target"} if given is None else {"position_m": [given[0], given[1], z]}
-    step: dict[str, Any] = {"type": "octopus_grasp", "device": DEVICE, "target": target, "timeout_s": 40}
+    step: dict[str, Any] = {"type": "octopus_grasp", "device": DEVICE, "target": target, "timeout_s": 40,
+                            "object_size_m": object_size_m(job["name"])}  # a camera gives it too
     step.update(job.get("step", {}))
     spec = MissionSpec.model_validate(
         {
@@ -357,6 +377,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--outside-ok", action="store_true", help="run protocol positions outside the mapped area anyway"
     )
+    ap.add_argument(
+        "--linear",
+        action="store_true",
+        help="F1⁰ from the linear rule (the device's c0..c2) instead of the --area map's (octopus_map.py)",
+    )
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     ga, gr = _sibling("graspable_area"), _sibling("grasp_random")
@@ -392,6 +417,10 @@ def main(argv: list[str] | None = None) -> int:
             f"per-pull profile of {len(cal['contact_profile_f1_n'])} runs, empty grasp at "
             f"{cal['empty_grasp_length_m'] * 100:.1f} cm"
         )
+        f1_rule = "linear: --coeffs" if args.coeffs else "linear: the device's c0..c2"
+        if not args.coeffs and not args.fit and not args.linear:
+            f1_rule = "map: " + store_f1_map(store, args.area)
+        print(f"F1⁰ rule: {f1_rule}")
         positions = [parse_position(p) for p in args.positions]
         objects = [(name, object_spec(name, not args.free)) for name in args.objects]
         base: dict[str, Any] = {"store": store}
@@ -449,6 +478,7 @@ def main(argv: list[str] | None = None) -> int:
             "redraws_overlapping_arm": draw["redraws_overlapping_arm"],
         },
         "fixed_objects": not args.free,
+        "f1_rule": f1_rule,
         "calibration": cal,
         "wall_s": wall,
         "results": results,

@@ -252,8 +252,24 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="map --sizes into the map at --out (its grid, sweep and envelope), keeping its other sizes",
     )
+    ap.add_argument(
+        "--save-calibration",
+        type=Path,
+        metavar="DIR",
+        help="store the map's F1⁰ rule (octopus_map.py) in the planar arm's calibration in DIR "
+        "(e.g. calibration), where octopus_grasp reads it",
+    )
+    ap.add_argument(
+        "--no-run", action="store_true", help="with --save-calibration: store the map already at --out"
+    )
     args = ap.parse_args(argv)
     gs = load_grasp_success()
+    if args.no_run:
+        if args.save_calibration is None:
+            raise SystemExit("--no-run only goes with --save-calibration DIR")
+        print(f"stored the F1⁰ map rule of {gs.store_f1_map(str(args.save_calibration), args.out)} "
+              f"in {args.save_calibration}")
+        return 0
     t0 = time.perf_counter()
     before = load_map(args.out) if args.add else None
     if before is not None:
@@ -314,6 +330,9 @@ def main(argv: list[str] | None = None) -> int:
         )
     write_result(args.out, summary, indent=2)
     plot(summary, args.out.with_suffix(".png"))
+    if args.save_calibration is not None:
+        print(f"stored the F1⁰ map rule of {gs.store_f1_map(str(args.save_calibration), args.out)} "
+              f"in {args.save_calibration}")
     return 0
 
 

@@ -215,6 +215,9 @@ class OctopusGraspStep(StepBase):
     c0: float | None = None
     c1: float | None = None
     c2: float | None = None
+    object_size_m: Length | None = Field(
+        None, gt=0, description="the object's approximate size (a camera's); read by a map F1⁰ rule"
+    )
     contact_current_a: Current | None = Field(None, gt=0, description="default: the device's calibration")
     wrap_time_s: Duration = Field(1.5, gt=0)
     grasp_tension_n: Force | None = Field(None, gt=0)

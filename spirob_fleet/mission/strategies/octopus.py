@@ -2,7 +2,8 @@
 
 Phases and cable modes (hold = the holding cable, reach = the reaching cable):
   packing:  hold force pack_tension_n, reach force KEEP_TAUT_N — until the holding cable settles;
-  reaching: hold force F1⁰ = −c1·p + c2·α + c0, reach speed −reach_speed (pulled in) — until the
+  reaching: hold force F1⁰ (= −c1·p + c2·α + c0, or from the device's graspable-area map where its
+            calibration has one: octopus_map.py), reach speed −reach_speed (pulled in) — until the
             reaching motor's |current| passes the contact threshold, or rises over its own recent
             course by more than the calibrated rise threshold (2 of 3 samples; a light free object
             is pushed away by a touch that adds less than the calibration runs differ by);
@@ -93,8 +94,14 @@ class OctopusGraspBehaviour(Behaviour):
         self.empty_grasp_m = _empty_grasp_length(calibration, step.grasp_tension_n or DEFAULT_GRASP_TENSION_N)
         self.threshold = rule.threshold(ctx, self.device, step.contact_current_a)
         self.coeffs = rule.coefficients(step, calibration)
+        f1_map = rule.f1_map(step, calibration)
         p, alpha, position = rule.target_polar(ctx, self.device, step.target)
-        self.f1_n = self.coeffs.f1_n(p, alpha)
+        if f1_map is None:
+            self.f1_n = self.coeffs.f1_n(p, alpha)
+            rule_from = f"linear ({self.coeffs.source})"
+        else:
+            self.f1_n = f1_map.f1_n(p, alpha, step.object_size_m)
+            rule_from = f"map ({f1_map.source}; {f1_map.nearest_size_m(step.object_size_m) * 1000:g} mm)"
         self.contact_threshold_a = self.threshold.at(self.f1_n, 0.0)
         self.pack_n = step.pack_tension_n or DEFAULT_PACK_TENSION_N
         self.speed = step.reach_speed_m_s or DEFAULT_REACH_SPEED_M_S
@@ -109,6 +116,7 @@ class OctopusGraspBehaviour(Behaviour):
             c1=self.coeffs.c1,
             c2=self.coeffs.c2,
             coefficients_from=self.coeffs.source,
+            f1_rule=rule_from,
             contact_threshold_a=self.contact_threshold_a,
             threshold_from=self.threshold.source,
             peak_tension_n={},

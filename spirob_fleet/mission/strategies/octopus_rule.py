@@ -31,6 +31,8 @@ from spirob_fleet.errors import ConfigError
 from spirob_fleet.mission.calibration import CalibrationStore
 from spirob_fleet.mission.context import MissionContext, polar_in_arm_plane
 from spirob_fleet.mission.port import cable_index
+from spirob_fleet.mission.strategies.octopus_map import CALIBRATION_KEY as MAP_KEY
+from spirob_fleet.mission.strategies.octopus_map import MapRule
 
 PAPER_COEFFS = (14.0, 13.0, 5.0)
 """The paper's (c0, c1, c2) for its own robot (determined experimentally)."""
@@ -227,6 +229,15 @@ def coefficients(step: Any, calibration: dict[str, Any]) -> Coefficients:
             values[key], src = defaults[key], "default"
         sources.add(src)
     return Coefficients(values["c0"], values["c1"], values["c2"], "+".join(sorted(sources)))
+
+
+def f1_map(step: Any, calibration: dict[str, Any]) -> MapRule | None:
+    """The map rule (octopus_map.py) when the device's calibration has one and the step gives none
+    of c0..c2 (a step's own coefficients are an explicit choice of the linear rule)."""
+    if any(getattr(step, k, None) is not None for k in ("c0", "c1", "c2")):
+        return None
+    data = calibration.get(MAP_KEY)
+    return None if data is None else MapRule.from_calibration(data)
 
 
 def device_calibration(ctx: MissionContext, device: str) -> dict[str, Any]:

@@ -1,0 +1,118 @@
+"""The F1⁰ rule read from the graspable-area map (Figure 3C), where the paper's linear rule cannot fit.
+
+`benchmarks/graspable_area.py` tries F1⁰ = 5, 10 and 15 N at every point of a grid over the planar
+arm's workspace, for 25, 50 and 100 mm cylinders, and records which F1⁰ grasped. In this model the
+grasping F1⁰ is not monotone in p, so no F1⁰ = −c1·p + c2·α + c0 covers the map (measured on the map
+of commit d8a84a2, the arm resting on its table): close to the base (x below ~0.19 m; ~0.15 m for the
+100 mm cylinder) only 5 N grasps, 15 N sends the arm past the object (the map's 59 such points of
+175); from there to x ≈ 0.36 m, 15 N grasps (5 N misses at most of those points); at the far edge
+(x ≥ 0.39 m) 5 or 10 N again. The constant 15 N of the linear fit misses the whole near band.
+
+`MapRule` gives, for an object of a given size at (p, α), the F1⁰ that grasped at the most mapped
+points around it: each swept F1⁰ scores exp(−(d/SIGMA_M)²) for every point of the nearest mapped
+size (in log size) that it grasped, d the distance in the table plane; the highest score wins. The
+real robot has what this needs: the object's approximate position and size (a camera's), and a map
+made once on the device (`graspable_area.py --save-calibration`), stored in its calibration as
+`f1_map`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from spirob_fleet.errors import ConfigError
+
+REMAKE_HINT = "remake it: python benchmarks/graspable_area.py --save-calibration DIR"
+SIGMA_M = 0.025
+"""The vote's reach: the map's grid is 5 cm, refined to 2.5 cm along the boundary."""
+CALIBRATION_KEY = "f1_map"
+
+
+class BadF1Map(ConfigError):
+    """A device calibration's `f1_map` that cannot be read."""
+
+
+@dataclass(frozen=True, slots=True)
+class MapPoint:
+    """One grasped point of the map: the object's size and place, and each F1⁰ that grasped there."""
+
+    size_m: float
+    x_m: float
+    y_m: float
+    f1_n: tuple[float, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class MapRule:
+    """F1⁰ by a vote of the mapped points around the object (see the module's docstring)."""
+
+    points: tuple[MapPoint, ...]
+    source: str
+
+    @property
+    def sizes_m(self) -> tuple[float, ...]:
+        return tuple(sorted({q.size_m for q in self.points}))
+
+    def nearest_size_m(self, size_m: float | None) -> float:
+        """The mapped size closest to `size_m` in log scale (the middle one when the size is unknown)."""
+        sizes = self.sizes_m
+        if size_m is None or size_m <= 0:
+            return sizes[len(sizes) // 2]
+        return min(sizes, key=lambda s: abs(math.log(s / size_m)))
+
+    def scores(self, x_m: float, y_m: float, size_m: float | None) -> dict[float, float]:
+        """Each swept F1⁰'s vote at (x, y) for an object of `size_m`."""
+        size = self.nearest_size_m(size_m)
+        votes: dict[float, float] = {}
+        for q in self.points:
+            if q.size_m != size:
+                continue
+            w = math.exp(-((math.hypot(q.x_m - x_m, q.y_m - y_m) / SIGMA_M) ** 2))
+            for f in q.f1_n:
+                votes[f] = votes.get(f, 0.0) + w
+        return votes
+
+    def f1_n(self, p_m: float, alpha_rad: float, size_m: float | None = None) -> float:
+        """The F1⁰ with the highest vote at (p, α); ties go to the higher F1⁰ (the arm stays tighter)."""
+        votes = self.scores(p_m * math.cos(alpha_rad), p_m * math.sin(alpha_rad), size_m)
+        return max(votes, key=lambda f: (round(votes[f], 9), f))
+
+    def to_calibration(self) -> dict[str, Any]:
+        """The calibration-store form."""
+        return {
+            "source": self.source,
+            "points": [[q.size_m, q.x_m, q.y_m, list(q.f1_n)] for q in self.points],
+        }
+
+    @classmethod
+    def from_calibration(cls, data: Any) -> MapRule:
+        """From the calibration-store form; BadF1Map when it is not one."""
+        try:
+            points = tuple(
+                MapPoint(float(s), float(x), float(y), tuple(float(f) for f in fs))
+                for s, x, y, fs in data["points"]
+            )
+            source = str(data.get("source", "calibration"))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise BadF1Map(f"the calibration's {CALIBRATION_KEY!r} is not a map: {exc!r}",
+                           hint=REMAKE_HINT) from exc
+        points = tuple(q for q in points if q.f1_n)
+        if not points:
+            raise BadF1Map(f"the calibration's {CALIBRATION_KEY!r} has no grasped point", hint=REMAKE_HINT)
+        return cls(points, source)
+
+    @classmethod
+    def from_area_points(cls, points: Sequence[dict[str, Any]], source: str) -> MapRule:
+        """From graspable_area.py's JSON `points` (its grasped ones, with `grasped_f1_n`)."""
+        grasped = [
+            MapPoint(float(p["size_m"]), float(p["x_m"]), float(p["y_m"]),
+                     tuple(float(f) for f in p["grasped_f1_n"]))
+            for p in points
+            if p.get("status") == "grasped" and p.get("grasped_f1_n")
+        ]
+        if not grasped:
+            raise BadF1Map(f"{source}: no grasped point in the map")
+        return cls(tuple(grasped), source)
