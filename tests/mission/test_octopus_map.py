@@ -25,6 +25,18 @@ def test_the_f1_is_the_one_most_of_the_nearby_points_grasped_with() -> None:
     assert rule.f1_n(math.hypot(0.30, 0.10), math.atan2(0.10, 0.30), 0.05) == 15.0
 
 
+def test_a_miss_votes_against_its_f1_and_an_untried_f1_says_nothing() -> None:
+    """The map's refined points try 15 N first and the rest only after a miss: a point grasped at 15 N
+    alone has not shown that 5 N misses there."""
+    x, y = 0.20, 0.10
+    p, a = math.hypot(x, y), math.atan2(y, x)
+    grasped_15_only_tried = MapPoint(0.05, x, y, (15.0,), (15.0,))
+    missed_15_grasped_5 = MapPoint(0.05, x + 0.01, y, (5.0,), (5.0, 15.0))
+    assert MapRule((grasped_15_only_tried, missed_15_grasped_5), "t").f1_n(p, a, 0.05) == 5.0
+    missed_5_grasped_15 = MapPoint(0.05, x + 0.01, y, (15.0,), (5.0, 15.0))
+    assert MapRule((grasped_15_only_tried, missed_5_grasped_15), "t").f1_n(p, a, 0.05) == 15.0
+
+
 def test_an_object_takes_the_map_of_the_nearest_size_in_log_scale_and_the_middle_one_unknown() -> None:
     rule = _rule((0.025, 0.2, 0.1, (5.0,)), (0.05, 0.2, 0.1, (10.0,)), (0.1, 0.2, 0.1, (15.0,)))
     p, a = math.hypot(0.2, 0.1), math.atan2(0.1, 0.2)
@@ -33,8 +45,10 @@ def test_an_object_takes_the_map_of_the_nearest_size_in_log_scale_and_the_middle
 
 
 def test_the_calibration_form_round_trips_and_a_broken_one_is_a_typed_error() -> None:
-    rule = _rule((0.05, 0.2, 0.1, (5.0, 15.0)))
+    rule = MapRule((MapPoint(0.05, 0.2, 0.1, (5.0,), (5.0, 15.0)),), "test")
     assert MapRule.from_calibration(json.loads(json.dumps(rule.to_calibration()))) == rule
+    old_form = {"points": [[0.05, 0.2, 0.1, [5.0, 15.0]]]}  # grasped F1⁰ only: those were the tried ones
+    assert MapRule.from_calibration(old_form).points[0].tried_f1_n == (5.0, 15.0)
     with pytest.raises(BadF1Map, match="not a map"):
         MapRule.from_calibration({"points": [[0.05, 0.2]]})
     with pytest.raises(BadF1Map, match="no grasped point"):

@@ -8,9 +8,13 @@ of commit d8a84a2, the arm resting on its table): close to the base (x below ~0.
 175); from there to x ≈ 0.36 m, 15 N grasps (5 N misses at most of those points); at the far edge
 (x ≥ 0.39 m) 5 or 10 N again. The constant 15 N of the linear fit misses the whole near band.
 
-`MapRule` gives, for an object of a given size at (p, α), the F1⁰ that grasped at the most mapped
-points around it: each swept F1⁰ scores exp(−(d/SIGMA_M)²) for every point of the nearest mapped
-size (in log size) that it grasped, d the distance in the table plane; the highest score wins. The
+`MapRule` gives, for an object of a given size at (p, α), the F1⁰ the mapped points around it
+vote for: at every point of the nearest mapped size (in log size), each F1⁰ tried there scores
++w if it grasped and −w if it missed, w = exp(−(d/SIGMA_M)²), d the distance in the table plane;
+the highest score wins. An F1⁰ not tried at a point says nothing there: the map's refined boundary
+points try the strategy's own F1⁰ first and the rest only if it missed (graspable_area.py), so a
+point grasped at 15 N alone may well grasp at 5 N too. (Counting only grasps, untried as missed,
+chose 15 N for 6 of the 12 misses at the far edge of the first fresh seed's 200 draws.) The
 real robot has what this needs: the object's approximate position and size (a camera's), and a map
 made once on the device (`graspable_area.py --save-calibration`), stored in its calibration as
 `f1_map`.
@@ -37,12 +41,21 @@ class BadF1Map(ConfigError):
 
 @dataclass(frozen=True, slots=True)
 class MapPoint:
-    """One grasped point of the map: the object's size and place, and each F1⁰ that grasped there."""
+    """One tried point of the map: the object's size and place, each F1⁰ that grasped and each tried."""
 
     size_m: float
     x_m: float
     y_m: float
     f1_n: tuple[float, ...]
+    """The F1⁰ that grasped here."""
+    tried_f1_n: tuple[float, ...] = ()
+    """Every F1⁰ tried here (grasped or missed); those of f1_n when not given."""
+
+    def vote(self, f1_n: float) -> int:
+        """+1: grasped at f1_n; −1: tried at f1_n and missed; 0: not tried."""
+        if f1_n in self.f1_n:
+            return 1
+        return -1 if f1_n in self.tried_f1_n else 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,8 +84,8 @@ class MapRule:
             if q.size_m != size:
                 continue
             w = math.exp(-((math.hypot(q.x_m - x_m, q.y_m - y_m) / SIGMA_M) ** 2))
-            for f in q.f1_n:
-                votes[f] = votes.get(f, 0.0) + w
+            for f in set(q.f1_n) | set(q.tried_f1_n):
+                votes[f] = votes.get(f, 0.0) + w * q.vote(f)
         return votes
 
     def f1_n(self, p_m: float, alpha_rad: float, size_m: float | None = None) -> float:
@@ -84,35 +97,38 @@ class MapRule:
         """The calibration-store form."""
         return {
             "source": self.source,
-            "points": [[q.size_m, q.x_m, q.y_m, list(q.f1_n)] for q in self.points],
+            "points": [[q.size_m, q.x_m, q.y_m, list(q.f1_n), list(q.tried_f1_n)] for q in self.points],
         }
 
     @classmethod
     def from_calibration(cls, data: Any) -> MapRule:
         """From the calibration-store form; BadF1Map when it is not one."""
         try:
-            points = tuple(
-                MapPoint(float(s), float(x), float(y), tuple(float(f) for f in fs))
-                for s, x, y, fs in data["points"]
-            )
+            points = tuple(_point(*row) for row in data["points"])
             source = str(data.get("source", "calibration"))
         except (KeyError, TypeError, ValueError) as exc:
             raise BadF1Map(f"the calibration's {CALIBRATION_KEY!r} is not a map: {exc!r}",
                            hint=REMAKE_HINT) from exc
-        points = tuple(q for q in points if q.f1_n)
-        if not points:
+        if not any(q.f1_n for q in points):
             raise BadF1Map(f"the calibration's {CALIBRATION_KEY!r} has no grasped point", hint=REMAKE_HINT)
         return cls(points, source)
 
     @classmethod
     def from_area_points(cls, points: Sequence[dict[str, Any]], source: str) -> MapRule:
-        """From graspable_area.py's JSON `points` (its grasped ones, with `grasped_f1_n`)."""
-        grasped = [
+        """From graspable_area.py's JSON `points`: each one tried (grasped or missed) with its trials."""
+        tried = [
             MapPoint(float(p["size_m"]), float(p["x_m"]), float(p["y_m"]),
-                     tuple(float(f) for f in p["grasped_f1_n"]))
+                     tuple(float(t["f1_n"]) for t in p["trials"] if t["success"]),
+                     tuple(float(t["f1_n"]) for t in p["trials"]))
             for p in points
-            if p.get("status") == "grasped" and p.get("grasped_f1_n")
+            if p.get("trials")
         ]
-        if not grasped:
+        if not any(q.f1_n for q in tried):
             raise BadF1Map(f"{source}: no grasped point in the map")
-        return cls(tuple(grasped), source)
+        return cls(tuple(tried), source)
+
+
+def _point(size_m: Any, x_m: Any, y_m: Any, f1_n: Any, tried_f1_n: Any = None) -> MapPoint:
+    grasped = tuple(float(f) for f in f1_n)
+    tried = grasped if tried_f1_n is None else tuple(float(f) for f in tried_f1_n)
+    return MapPoint(float(size_m), float(x_m), float(y_m), grasped, tried)
