@@ -90,6 +90,10 @@ class Actions:
         if ap is Autopilot.PX4 and want == "guided":  # PX4 leaves offboard unless setpoints already stream
             s = self.state()
             self.set_setpoint(POSITION_ONLY, (*s.position_ned_m, 0.0))
+        elif want != "guided":
+            # leaving guided ends what guided flew to: a stream left running would take the vehicle
+            # back to that target the moment it is next guided (after an RTL, over the next take-off)
+            self.set_setpoint(None)
         self.command_long(
             MAV_CMD["set_mode"],
             (req.base_mode, req.custom_mode, req.custom_sub_mode),
@@ -116,6 +120,7 @@ class Actions:
         if not 0.5 <= alt_m <= 120.0:
             raise InvalidArgument(f"alt_m {alt_m} must be within 0.5..120 m", call=call, args=(alt_m,))
         s = self.state()
+        self.set_setpoint(None)  # a streamed target from before overrides ArduPilot's take-off climb
         param7 = alt_m
         if Autopilot(s.autopilot) is Autopilot.PX4:  # PX4 takes an AMSL altitude
             param7 = (s.home_amsl_m if math.isfinite(s.home_amsl_m) else 0.0) + alt_m

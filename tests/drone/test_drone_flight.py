@@ -56,3 +56,28 @@ def test_rtl_returns_home_and_disarms(vehicle_sim):
         assert math.hypot(*home.position_ned_m[:2]) < 1.5
         texts = link.recent_statustext()
         assert any("Disarming motors (landed)" in t for t in texts), (texts, sim.log())
+
+
+def test_after_an_rtl_by_mode_the_next_take_off_climbs_where_it_is_not_to_the_old_target(vehicle_sim):
+    """A mission's on_failure sends `mode rtl` (not the rtl call). The go-to's setpoint stream went on
+    through the RTL, and the next mission's take-off was overridden by it: the drone flew back to the
+    old target at its height and the take-off waited 60 s for an altitude it never reached (a live
+    series, issue #14)."""
+    sim = vehicle_sim("--prearm-delay", "0.3", "--time-scale", "5", "--gcs-failsafe", "0", "--gust", "0.5")
+    with DroneLink(sim.url, LinkOptions(connect_timeout_s=20)) as link:
+        link.wait_for(lambda st: False, 0.3)
+        link.set_mode("guided")
+        link.arm()
+        link.takeoff(2.0)
+        link.goto_ned(3.0, 0.0, -1.06, tolerance_m=0.3)
+        link.set_mode("rtl")
+        assert link.wait_for(lambda st: not st.armed, 60) is not None, sim.log()
+        link.set_mode("guided")
+        link.wait_for(lambda st: False, 0.5)
+        link.arm()
+        up = link.takeoff(2.0, timeout_s=30)
+        assert -up.position_ned_m[2] >= 1.7
+        assert math.hypot(*up.position_ned_m[:2]) < 1.0  # above home, not back over the old target
+        link.wait_for(lambda st: False, 2.0)
+        assert math.hypot(*link.state().position_ned_m[:2]) < 1.0
+        link.land(timeout_s=60)
