@@ -8,10 +8,11 @@ and ArduPilot/PX4 standard modes are used, so the same calls fly SITL, a real au
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from spirob_fleet.drone.errors import InvalidArgument, NotConfirmed, UnknownMode, WrongMode
+from spirob_fleet.drone.errors import CommandDenied, InvalidArgument, NotConfirmed, UnknownMode, WrongMode
 from spirob_fleet.drone.modes import Autopilot, canonical, known_modes, mode_request
 from spirob_fleet.drone.state import VehicleState
 
@@ -22,6 +23,9 @@ POSITION_ONLY = 0x0DF8  # SET_POSITION_TARGET_LOCAL_NED: use x y z, ignore veloc
 POSITION_YAW = 0x09F8  # … and use yaw
 MAV_CMD = {"arm": 400, "takeoff": 22, "land": 21, "rtl": 20, "set_mode": 176, "yaw": 115}
 FORCE_MAGIC = 21196
+PREARM_RETRY_S = 0.5
+"""An arm refused for a pre-arm check (an autopilot still initialising after boot) is asked again this
+often until the arm's timeout; any other refusal is final at once."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,9 +107,18 @@ class Actions:
         return self._confirm(lambda s: s.mode == want, timeout_s, call, (name,), f"mode {want}")
 
     def arm(self, timeout_s: float = 5.0) -> VehicleState:
-        """Arm the motors (refused by the autopilot before its pre-arm checks pass or in LAND/RTL)."""
-        self.command_long(MAV_CMD["arm"], (1,), call="arm()")
-        return self._confirm(lambda s: s.armed, timeout_s, "arm()", (), "armed")
+        """Arm the motors. A refusal for a pre-arm check (the autopilot's "PreArm: …", as after boot)
+        is asked again every PREARM_RETRY_S until timeout_s, then raised; any other (LAND/RTL, …) at once."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                self.command_long(MAV_CMD["arm"], (1,), call="arm()")
+                break
+            except CommandDenied as exc:
+                if "PreArm" not in (exc.hint or "") or time.monotonic() + PREARM_RETRY_S >= deadline:
+                    raise
+                self.wait_for(lambda s: False, PREARM_RETRY_S)
+        return self._confirm(lambda s: s.armed, max(0.5, deadline - time.monotonic()), "arm()", (), "armed")
 
     def disarm(self, force: bool = False, timeout_s: float = 5.0) -> VehicleState:
         """Disarm (refused in flight unless force=True, which drops a flying vehicle)."""

@@ -33,6 +33,16 @@ def test_arm_refused_before_prearm_checks_pass(vehicle_sim):
         assert not link.state().armed
 
 
+def test_an_arm_asked_while_the_autopilot_still_initialises_arms_once_its_pre_arm_checks_pass(vehicle_sim):
+    """Right after boot the autopilot refuses arming ("PreArm: …") for a while: a mission that armed in
+    that time failed (a loaded suite run). The arm asks again until its timeout; a refusal for another
+    reason stays final at once (test_refusals_in_the_wrong_mode_or_state: LAND)."""
+    sim = vehicle_sim("--prearm-delay", "3")
+    with DroneLink(sim.url, LinkOptions(connect_timeout_s=20)) as link:
+        link.set_mode("guided")
+        assert link.arm(timeout_s=15).armed
+
+
 def test_refusals_in_the_wrong_mode_or_state(vehicle_sim):
     sim = vehicle_sim("--prearm-delay", "0.2", "--time-scale", "2")
     with DroneLink(sim.url, LinkOptions(connect_timeout_s=20)) as link:
