@@ -98,8 +98,8 @@ def object_spec(text: str, fixed: bool, yaw_rad: float = 0.0) -> dict[str, Any]:
     by a hand) or free. Its mass is its volume times its shape's DENSITY_KG_M3."""
     from spirob_fleet.sim.objects import parse_object, volume_m3
 
-    kind, _, size = text.partition(":")
-    size_m = float(size) if size else 0.05
+    kind = text.partition(":")[0]
+    size_m = object_size_m(text)
     yaw = [math.cos(yaw_rad / 2), 0.0, 0.0, math.sin(yaw_rad / 2)]
     if kind == "cylinder":
         spec = {"kind": "cylinder", "diameter_m": size_m, "height_m": 0.1, "z": 0.05}
@@ -138,7 +138,7 @@ def _quat_mul(a: list[float], b: list[float]) -> list[float]:
 
 
 def object_size_m(name: str) -> float:
-    """'kind:size_m' → its size (m; 0.05 when not given, as object_spec)."""
+    """'kind:size_m' → its size (m; 0.05 when not given)."""
     _, _, size = name.partition(":")
     return float(size) if size else 0.05
 

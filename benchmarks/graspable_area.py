@@ -267,8 +267,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.no_run:
         if args.save_calibration is None:
             raise SystemExit("--no-run only goes with --save-calibration DIR")
-        print(f"stored the F1⁰ map rule of {gs.store_f1_map(str(args.save_calibration), args.out)} "
-              f"in {args.save_calibration}")
+        _save_calibration(gs, args.out, args.save_calibration)
         return 0
     t0 = time.perf_counter()
     before = load_map(args.out) if args.add else None
@@ -331,9 +330,13 @@ def main(argv: list[str] | None = None) -> int:
     write_result(args.out, summary, indent=2)
     plot(summary, args.out.with_suffix(".png"))
     if args.save_calibration is not None:
-        print(f"stored the F1⁰ map rule of {gs.store_f1_map(str(args.save_calibration), args.out)} "
-              f"in {args.save_calibration}")
+        _save_calibration(gs, args.out, args.save_calibration)
     return 0
+
+
+def _save_calibration(gs: Any, area_path: Path, store_dir: Path) -> None:
+    """Store the map at area_path as the planar arm's F1⁰ rule in the calibration in store_dir."""
+    print(f"stored the F1⁰ map rule of {gs.store_f1_map(str(store_dir), area_path)} in {store_dir}")
 
 
 def furthest(rows: list[dict[str, Any]], envelope: dict[str, list[float]]) -> dict[str, Any]:

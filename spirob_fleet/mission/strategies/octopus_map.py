@@ -4,7 +4,7 @@
 arm's workspace, for 25, 50 and 100 mm cylinders, and records which F1⁰ grasped. In this model the
 grasping F1⁰ is not monotone in p, so no F1⁰ = −c1·p + c2·α + c0 covers the map (measured on the map
 of commit d8a84a2, the arm resting on its table): close to the base (x below ~0.19 m; ~0.15 m for the
-100 mm cylinder) only 5 N grasps, 15 N sends the arm past the object (the map's 59 such points of
+100 mm cylinder) only 5 N grasps, 15 N sends the arm past the object (the map's 60 such points of
 175); from there to x ≈ 0.36 m, 15 N grasps (5 N misses at most of those points); at the far edge
 (x ≥ 0.39 m) 5 or 10 N again. The constant 15 N of the linear fit misses the whole near band.
 
