@@ -303,6 +303,9 @@ class SetDownStep(StepBase):
                                          description="the cables that carry the load (the curl cables)")
     speed_m_s: Speed = Field(0.05, gt=0, le=0.5, description="the descent's speed")
     max_descent_m: Length = Field(0.6, gt=0, description="fail when nothing took the load this far down")
+    max_unconfirmed_m: Length = Field(0.05, gt=0, le=0.2, description="descend at most this far below "
+                                      "the target the drone had when the newest reading was taken (a "
+                                      "simulation slower than real time reads late: the drone waits)")
     unload_fraction: float = Field(0.15, gt=0, lt=1, description="set down: the load cables' mean tension "
                                                                    "fell this fraction below the carry's")
     baseline_s: Duration = Field(1.0, gt=0, description="device time the carry's tension is measured")

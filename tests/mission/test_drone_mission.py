@@ -13,6 +13,7 @@ must rise with it. Also: the barrel kind and the lift evidence.
 
 from __future__ import annotations
 
+import collections
 import json
 import subprocess
 import sys
@@ -219,10 +220,14 @@ def test_a_grasp_the_cables_call_held_lifts_the_barrel_with_the_drone(south_m: f
         assert "not held" in result.reason or "moved" in result.reason
 
 
-def _set_down_in_the_air(curl_tension_n: float | None, swing_n: float = 0.0, **fields):
+def _set_down_in_the_air(curl_tension_n: float | None, swing_n: float = 0.0, lag_s: float = 0.0,
+                         trace: list | None = None, **fields):
     """The drone hovering 2 m up in still air with nothing under the arm; the curl cables relaxed, or
     curled at `curl_tension_n` and then locked at their lengths (as a grasp leaves them); then the
-    mission's set_down step (with `fields`). Returns (its record, the drone's down before, after)."""
+    mission's set_down step (with `fields`). Returns (its record, the drone's down before, after).
+    With `lag_s`, the arm's telemetry reaches the step that late, as from a simulation behind real
+    time, and `trace` gets (mission s, drone target down, the down of the drone's target when the
+    reading the step then holds was taken) each time the step reads."""
     from spirob_fleet.device_config import load_device_file
     from spirob_fleet.drone.dynamics import Multirotor
     from spirob_fleet.drone.sim_time import SimTimeDrone
@@ -234,16 +239,41 @@ def _set_down_in_the_air(curl_tension_n: float | None, swing_n: float = 0.0, **f
         """The load cables' readings swing ±swing_n at 10 Hz, as they do live (the mount follows the
         drone's published poses; measured 25–34 N about a 30 N carry)."""
 
+        def __init__(self, *args, **kwargs) -> None:
+            super().__init__(*args, **kwargs)
+            self.readings: collections.deque = collections.deque()
+            self.targets: list[tuple[float, float]] = []  # (mission s, down m) of each drone target
+
         def state(self, device: str):
             s = super().state(device)
             swing = swing_n if int(s.stamp_s * 20) % 2 else -swing_n
             cables = tuple(c._replace(tension_n=c.tension_n + (swing if i else 0.0))
                            for i, c in enumerate(s.cables))
-            return s._replace(cables=cables)
+            s = s._replace(cables=cables)
+            if not lag_s or device != "drone_arm":
+                return s
+            self.readings.append(s)  # read late: the newest reading at least lag_s old
+            while len(self.readings) > 1 and self.readings[1].stamp_s <= s.stamp_s - lag_s:
+                self.readings.popleft()
+            late = self.readings[0]
+            if trace is not None and self.targets:
+                then = [d for t, d in self.targets if t <= late.stamp_s]
+                trace.append((self.now_s(), self.targets[-1][1], then[-1] if then else self.targets[0][1]))
+            return late
+
+        def device_clock_s(self, device: str):
+            return super().state(device).stamp_s if lag_s and device == "drone_arm" else None
 
     drone = SimTimeDrone(Multirotor(seed=0, gust_m_s=0.0, position_noise_m=0.0), (0.0, 0.0, -2.0))
     arm = load_device_file(ROOT / "devices" / "drone_arm.yaml")
     with Swinging([arm], vehicles={"drone": drone}) as fleet:
+        send = drone.set_position_target_ned
+
+        def logged_send(north_m, east_m, down_m, yaw_deg=None):
+            fleet.targets.append((fleet.now_s(), down_m))
+            return send(north_m, east_m, down_m, yaw_deg)
+
+        drone.set_position_target_ned = logged_send
         fleet.activate("drone_arm")
         if curl_tension_n is not None:
             fleet.set_cables("drone_arm", [{"cable": c, "mode": "force", "setpoint": curl_tension_n}
@@ -288,6 +318,20 @@ def test_set_down_is_not_fooled_by_the_load_cables_swinging_as_they_do_live() ->
     does not, so nothing is set down in the air (judged reading by reading, it was, at once)."""
     record, _, _ = _set_down_in_the_air(30.0, swing_n=5.0, max_descent_m="0.1 m")
     assert record.status == "failure" and "nothing took the load" in record.message, record.message
+
+
+def test_set_down_descends_no_further_ahead_of_late_readings_than_its_bound() -> None:
+    """Live, a simulation slower than real time read 7-21 s late, and the drone went on down to its
+    deepest before the readings of the touch came (pressing the barrel 12-23 cm onto the pad). With
+    the readings 2 s late, the drone's target leads the target the newest reading saw by at most
+    `max_unconfirmed_m` (plus one 1 cm step); at 0.05 m/s, 2 s is 10 cm unbounded."""
+    trace: list = []
+    record, _, _ = _set_down_in_the_air(15.0, lag_s=2.0, trace=trace, max_descent_m="0.15 m",
+                                        max_unconfirmed_m="0.03 m")
+    assert record.status == "failure" and "nothing took the load" in record.message, record.message
+    assert record.measured["target_descent_m"] == pytest.approx(0.15, abs=0.011)  # it got there
+    lead = max(target - seen for _, target, seen in trace)
+    assert 0.02 < lead <= 0.03 + 0.011, f"the drone led the readings by {lead:.3f} m"
 
 
 def test_whip_grasp_needs_a_drone_link_and_distinct_cables() -> None:

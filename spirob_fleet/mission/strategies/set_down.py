@@ -12,7 +12,8 @@ mission's, taken once), and every tick records where the drone is then:
 1. *baseline* — the drone hovers `baseline_s`; the mean tension of the load cables in the readings of
    that time is the carry;
 2. *lower* — then the drone's target goes down at `speed_m_s` (in steps of INCREMENT_M), at most
-   `max_descent_m`;
+   `max_descent_m`, and never more than `max_unconfirmed_m` below where it was when the newest reading
+   was taken: the drone goes no further than the readings can tell it to stop (see 3);
 3. *set down* — the load cables' mean tension over the last WINDOW_S of readings of the descent
    `unload_fraction` below the carry's (UNLOADED_READINGS fresh readings in a row). The drone goes
    back to `back_off_m` above where it was when the first of them was stamped and holds there; the
@@ -21,12 +22,13 @@ mission's, taken once), and every tick records where the drone is then:
    whatever touched first. Measured, issue #14: of 2 barrels in 50 trials that tipped over at the
    release, one, hung 14° off vertical, had been pressed onto its rim; released 5 cm back up it fell a
    few mm onto its base and stood. The other was dragged 12 cm by a gust first and tipped either way.)
-   On hardware and in-process the drone is where its readings were taken (a few mm). A simulation
-   slower than real time sends the readings of the hover and the descent late, after the drone has
-   gone on down (at most to `max_descent_m`; its soft arm presses on the load meanwhile), and the
-   step waits for them. It does not wait for the simulation to catch up before it starts, nor before
-   each step down: every such wait ends r⁻¹ times further behind for a simulation at r× real time
-   (live at r ≈ 0.65, a first version of this step was still lowering after 460 s);
+   On hardware and in-process the drone is where its readings were taken (a few mm), and the bound
+   of 2 never binds. A simulation slower than real time sends its readings late: L s late, the drone
+   may descend only `max_unconfirmed_m` per L s. Without that bound it went on down to
+   `max_descent_m` before the readings of the touch came, and its soft arm pressed the barrel onto
+   the pad 12–23 cm (live, issue #14: 2 of 9 barrels so pressed tipped over or were pushed through
+   the pad). The step does not wait for the simulation to catch up before it starts: every such wait
+   ends r⁻¹ times further behind for a simulation at r× real time;
 4. *bottom* — a target lowered `max_descent_m` with nothing felt: once the arm's telemetry has caught
    up with the drone's arrival there, and still nothing, the step fails with the drone held (nothing
    took the load: no surface within reach).
@@ -84,6 +86,10 @@ class SetDownBehaviour(Behaviour):
         self.bottom_s: float | None = None
         self.bottom_sync: DeviceSync | None = None
         self.set_down_d: float | None = None
+        self.lowered_s: float | None = None  # mission time the descent began
+        self.newest_taken_s: float | None = None  # mission time the newest reading was taken at
+        self.target_s: list[float] = []  # mission time of each target sent …
+        self.target_history_d: list[float] = []  # … and its down (m)
         self._hover(ctx, self.start_d)
 
     def resume(self, ctx: MissionContext) -> None:
@@ -95,12 +101,28 @@ class SetDownBehaviour(Behaviour):
     def _hover(self, ctx: MissionContext, down_m: float) -> None:
         """Hover here; the descent starts after the baseline (or at once, the carry known)."""
         now = ctx.now_s()
-        self.target_d = self.lower_from_d = down_m
-        self.link.set_position_target_ned(self.north, self.east, down_m, None)
+        self.lower_from_d = down_m
+        self._send_target(now, down_m)
         if self.carry_n is None:
             self.samples.clear()
             self.baseline_from_s = now
         self.lower_t0 = now + (self.step.baseline_s if self.carry_n is None else 0.0)
+        self.pace_t0: float | None = None  # the descent's pace: from this time …
+        self.pace_from_d = down_m  # … and this target (reset while the readings hold it back)
+
+    def _send_target(self, now: float, down_m: float) -> None:
+        self.target_d = down_m
+        self.target_s.append(now)
+        self.target_history_d.append(down_m)
+        self.link.set_position_target_ned(self.north, self.east, down_m, None)
+
+    def _confirmed_limit_d(self) -> float:
+        """The deepest target the readings allow: `max_unconfirmed_m` below the target the drone had
+        when the newest reading was taken (before any reading of the step: below the start)."""
+        if self.newest_taken_s is None:
+            return self.start_d + self.step.max_unconfirmed_m
+        i = bisect.bisect_right(self.target_s, self.newest_taken_s) - 1
+        return self.target_history_d[max(0, i)] + self.step.max_unconfirmed_m
 
     def _tension_n(self, state: Any) -> float:
         return sum(cable_reading(state, i, "tension_n") for i in self.cables) / len(self.cables)
@@ -126,6 +148,9 @@ class SetDownBehaviour(Behaviour):
         stamp = float(state.stamp_s)
         if stamp != self.last_stamp:  # a fresh reading, taken at mission time stamp − offset
             self.last_stamp = stamp
+            taken_s = stamp - self.offset_s
+            if self.newest_taken_s is None or taken_s > self.newest_taken_s:
+                self.newest_taken_s = taken_s
             status = self._judge(ctx, stamp, self._tension_n(state))
             if status is not None:
                 return status
@@ -133,11 +158,17 @@ class SetDownBehaviour(Behaviour):
             return Status.RUNNING  # the hover of the baseline
         bottom_d = self.start_d + step.max_descent_m
         if self.bottom_s is None:
-            wanted = min(self.lower_from_d + step.speed_m_s * (now - self.lower_t0), bottom_d)
+            if self.pace_t0 is None:
+                self.pace_t0, self.pace_from_d = now, self.lower_from_d
+                self.lowered_s = now if self.lowered_s is None else self.lowered_s
+            paced_d = self.pace_from_d + step.speed_m_s * (now - self.pace_t0)
+            wanted = min(paced_d, bottom_d, self._confirmed_limit_d())
+            if wanted < min(paced_d, bottom_d) - 1e-9:
+                # the readings lag: the descent waits for them, then goes on at its pace from here
+                self.pace_t0, self.pace_from_d = now, self.target_d
             at_bottom = wanted >= bottom_d - 1e-9
             if at_bottom or wanted - self.target_d >= INCREMENT_M - 1e-9:
-                self.target_d = wanted
-                self.link.set_position_target_ned(self.north, self.east, self.target_d, None)
+                self._send_target(now, wanted)
                 if at_bottom:
                     self.bottom_s = now
             return Status.RUNNING
@@ -188,6 +219,7 @@ class SetDownBehaviour(Behaviour):
         self.set_down_d = felt_d - step.back_off_m
         self.link.set_position_target_ned(self.north, self.east, self.set_down_d, None)
         self.measured.update(set_down_tension_n=round(mean_n, 2),
+                             lowering_s=round(ctx.now_s() - (self.lowered_s or ctx.now_s()), 2),
                              felt_late_s=round(max(0.0, ctx.now_s() - self.first_unloaded_s), 2),
                              felt_descent_m=round(felt_d - self.start_d, 3),
                              descent_m=round(self.set_down_d - self.start_d, 3),
