@@ -91,7 +91,13 @@ steps:
   - {type: drone, name: hold up, action: hold, duration_s: 2.0, tolerance_m: 0.5}
   # put down 1.2 m inside the pad's south edge (at 0.6 m the barrel, on its side, rolled off it)
   - {type: drone, name: fly back, action: goto, position_ned_m: [2.2, 0.0, -2.3], tolerance_m: 0.3}
-  - {type: drone, name: lower the barrel, action: goto, position_ned_m: [2.2, 0.0, -1.15], tolerance_m: 0.15}
+  # down to the grasp's height (the hover's 1.06 m above the barrel's base), where benchmarks/drone_grasp.py
+  # starts its set_down: the curl drew the handle up 0.2-0.27 m, so the barrel is still that far clear
+  # of the pad, and set_down has that much (not 0.45 m) to feel its way down; a simulation lagging real
+  # time lets it descend only max_unconfirmed_m per lag
+  # (in two go-tos, as the climb: one of 1.24 m starts the position loop at 1.5 m/s)
+  - {type: drone, name: lower the barrel 1, action: goto, position_ned_m: [2.2, 0.0, -1.68], tolerance_m: 0.1}
+  - {type: drone, name: lower the barrel 2, action: goto, position_ned_m: [2.2, 0.0, -1.06], tolerance_m: 0.05}
   # set it down where the cables feel the pad take its weight: the locked curl cables' tension falls
   # (30 N → 24.6 N within 1 cm of touching down, in the simulation). A fixed put-down height cannot
   # know where the pad is: the curl draws the handle up 0.2-0.27 m, and a release in the air tips it over
