@@ -191,13 +191,31 @@ class Actions:
         tolerance_m: float = 0.3,
         timeout_s: float = 60.0,
         yaw_deg: float | None = None,
+        speed_m_s: float | None = None,
     ) -> VehicleState:
-        """Fly to a local NED point (down negative is up); done when telemetry is within tolerance_m."""
+        """Fly to a local NED point (down negative is up); done when telemetry is within tolerance_m.
+        With `speed_m_s`, the target moves from where the vehicle is to the point at that speed, and
+        the vehicle follows it (a single far target starts the position loop at its top speed: 1.5
+        m/s from 1.24 m in the built-in vehicle, which shakes a load out of the arm)."""
         args = (north_m, east_m, down_m, tolerance_m, timeout_s)
         call = f"goto_ned({north_m}, {east_m}, {down_m})"
         _finite(call, tolerance_m=tolerance_m, timeout_s=timeout_s)
         if tolerance_m <= 0 or timeout_s <= 0:
             raise InvalidArgument("tolerance_m and timeout_s must be > 0", call=call, args=args)
+        if speed_m_s is not None:
+            _finite(call, speed_m_s=speed_m_s)
+            if speed_m_s <= 0:
+                raise InvalidArgument("speed_m_s must be > 0", call=call, args=args)
+            _finite(call, north_m=north_m, east_m=east_m, down_m=down_m)
+            self._need_guided(call, args)
+            leg = _Leg(self, self.state().position_ned_m, (north_m, east_m, down_m), speed_m_s, yaw_deg)
+            return self._confirm(
+                lambda s: leg.moved_on() and s.distance_to_m(leg.point) <= tolerance_m,
+                timeout_s,
+                call,
+                args,
+                f"the vehicle within {tolerance_m} m of {_fmt(leg.point)} (at {speed_m_s} m/s)",
+            )
         point = self.set_position_target_ned(north_m, east_m, down_m, yaw_deg)
         return self._confirm(
             lambda s: s.distance_to_m(point) <= tolerance_m,
@@ -312,3 +330,28 @@ class Actions:
 
 def _fmt(p: tuple[float, ...]) -> str:
     return "(" + ", ".join(f"{c:.2f}" for c in p) + ")"
+
+
+class _Leg:
+    """A go-to's target moving at a speed: `moved_on()` puts it where it is due now (called with each
+    telemetry sample, from the go-to's wait) and says whether it has reached the end point."""
+
+    def __init__(self, link: Actions, start: tuple[float, float, float], point: tuple[float, float, float],
+                 speed_m_s: float, yaw_deg: float | None) -> None:
+        self.link, self.start, self.speed_m_s, self.yaw_deg = link, start, speed_m_s, yaw_deg
+        self.point = (float(point[0]), float(point[1]), float(point[2]))
+        self.length_m = math.dist(start, self.point) if all(map(math.isfinite, start)) else 0.0
+        self.t0 = link.clock()
+        self.done = False
+        self.moved_on()
+
+    def moved_on(self) -> bool:
+        if self.done:
+            return True
+        due_m = self.speed_m_s * (self.link.clock() - self.t0)
+        f = 1.0 if self.length_m <= 0 else min(1.0, due_m / self.length_m)
+        target = tuple(a + (b - a) * f for a, b in zip(self.start, self.point, strict=True))
+        self.link.set_position_target_ned(*target, self.yaw_deg)
+        self.done = f >= 1.0
+        return self.done
+

@@ -50,7 +50,8 @@ def run_on_link(link: Any, req: Any) -> Any:
     if op == "goto":
         n, e, d = req.position_ned_m
         return link.goto_ned(
-            n, e, d, tolerance_m=req.tolerance_m, timeout_s=req.action_timeout_s, yaw_deg=req.yaw_deg
+            n, e, d, tolerance_m=req.tolerance_m, timeout_s=req.action_timeout_s, yaw_deg=req.yaw_deg,
+            speed_m_s=req.speed_m_s,
         )
     if op == "hold":
         return link.hold(req.duration_s, tolerance_m=req.tolerance_m)

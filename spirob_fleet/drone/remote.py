@@ -288,8 +288,10 @@ class RemoteDrone:
         tolerance_m: float = 0.3,
         timeout_s: float = 90.0,
         yaw_deg: float | None = None,
+        speed_m_s: float | None = None,
     ) -> VehicleState:
-        """Fly to a local NED point; done when within tolerance_m (Cancelled if cancelled meanwhile)."""
+        """Fly to a local NED point; done when within tolerance_m (Cancelled if cancelled meanwhile).
+        With `speed_m_s` the target moves there at that speed."""
         result = self._action_call(
             "goto",
             timeout_s,
@@ -297,6 +299,7 @@ class RemoteDrone:
             tolerance_m=tolerance_m,
             action_timeout_s=timeout_s,
             yaw_deg=yaw_deg,
+            **({} if speed_m_s is None else {"speed_m_s": speed_m_s}),
         )
         return self._state_of(result)
 

@@ -68,6 +68,8 @@ class GotoRequest(_DroneRequest):
     tolerance_m: Tolerance = 0.3
     action_timeout_s: Timeout = 90.0
     yaw_deg: YawDeg | None = None
+    speed_m_s: Annotated[Finite, Field(gt=0, le=20.0)] | None = None
+    """The target moves to the point at this speed (default: the whole way at once)."""
 
 
 class HoldRequest(_DroneRequest):

@@ -41,7 +41,8 @@ def _call(link: Any, step: Any, goto_ned_m: tuple[float, float, float] | None = 
         state = link.takeoff(step.altitude_m, timeout_s=timeout)
     elif action == "goto":
         n, e, d = goto_ned_m if goto_ned_m is not None else step.position_ned_m
-        state = link.goto_ned(n, e, d, tolerance_m=step.tolerance_m, timeout_s=timeout)
+        speed = {} if step.speed_m_s is None else {"speed_m_s": step.speed_m_s}
+        state = link.goto_ned(n, e, d, tolerance_m=step.tolerance_m, timeout_s=timeout, **speed)
     elif action == "hold":
         report = link.hold(step.duration_s or 0.0, tolerance_m=step.tolerance_m)
         return {

@@ -159,6 +159,8 @@ class DroneStep(StepBase):
     waypoint: str | None = Field(None, description="goto: a name from the mission's `waypoints` (or `${var}` "
                                                    "in a repeat over their names), not position_ned_m")
     tolerance_m: Length = Field(0.5, gt=0)
+    speed_m_s: Speed | None = Field(None, gt=0, le=20.0, description="goto: the target moves to the point "
+                                                                     "at this speed (default: all at once)")
     duration_s: Duration | None = Field(None, ge=0)
     yaw_rad: Angle | None = None
 
@@ -169,6 +171,8 @@ class DroneStep(StepBase):
                 raise ValueError("drone action 'goto' needs one of `position_ned_m` or `waypoint`")
         elif self.waypoint is not None:
             raise ValueError(f"`waypoint` is for a goto, not for drone action {self.action!r}")
+        if self.speed_m_s is not None and self.action != "goto":
+            raise ValueError(f"`speed_m_s` is for a goto, not for drone action {self.action!r}")
         needs = {"takeoff": "altitude_m", "yaw": "yaw_rad", "mode": "mode"}.get(self.action)
         if needs and getattr(self, needs) is None:
             raise ValueError(f"drone action {self.action!r} needs `{needs}`")

@@ -81,3 +81,58 @@ def test_after_an_rtl_by_mode_the_next_take_off_climbs_where_it_is_not_to_the_ol
         link.wait_for(lambda st: False, 2.0)
         assert math.hypot(*link.state().position_ned_m[:2]) < 1.0
         link.land(timeout_s=60)
+
+
+def test_a_goto_at_a_speed_moves_its_target_there_at_that_speed_and_a_cancel_ends_it(vehicle_sim):
+    """Without a speed, a 3 m go-to starts the position loop at its top speed; at 0.4 m/s the vehicle
+    follows the moving target and takes at least 3 / 0.4 s. A cancel ends a go-to still on its way."""
+    import threading
+
+    from spirob_fleet.drone.errors import Cancelled
+
+    sim = vehicle_sim("--prearm-delay", "0.3", "--gcs-failsafe", "0", "--gust", "0", "--seed", "1")
+    with DroneLink(sim.url, LinkOptions(connect_timeout_s=20)) as link:
+        link.wait_for(lambda st: False, 0.4)
+        link.set_mode("guided")
+        link.arm()
+        link.takeoff(2.0, tolerance_m=0.2, timeout_s=30)
+
+        def peak_speed_m_s(goto) -> tuple[float, float]:
+            """The fastest the vehicle flew during `goto` (run on a thread), and how long it took."""
+            done, peak, t0 = threading.Event(), 0.0, link.clock()
+            worker = threading.Thread(target=lambda: (goto(), done.set()), daemon=True)
+            worker.start()
+            while not done.is_set() and link.clock() - t0 < 40:
+                peak = max(peak, link.state().speed_m_s)
+                link.wait_for(lambda _s: False, 0.05)
+            worker.join(1.0)
+            assert done.is_set(), "the go-to did not end"
+            return peak, link.clock() - t0
+
+        fast, _ = peak_speed_m_s(lambda: link.goto_ned(3.0, 0.0, -2.0, tolerance_m=0.2, timeout_s=30))
+        link.hold(duration_s=1.0, tolerance_m=0.5)  # settled: the plain go-to ended still moving
+        slow, took_s = peak_speed_m_s(
+            lambda: link.goto_ned(0.0, 0.0, -2.0, tolerance_m=0.2, timeout_s=30, speed_m_s=0.4))
+        assert fast > 1.0, f"the plain go-to peaked at {fast:.2f} m/s"
+        assert slow < 0.65, f"the 0.4 m/s go-to peaked at {slow:.2f} m/s"
+        assert took_s >= (3.0 - 0.2) / 0.4
+        assert link.state().distance_to_m((0.0, 0.0, -2.0)) < 0.3
+
+        ended: list[BaseException] = []
+
+        def far_goto() -> None:
+            try:
+                link.goto_ned(10.0, 0.0, -2.0, tolerance_m=0.2, timeout_s=60, speed_m_s=0.3)
+            except Cancelled as exc:
+                ended.append(exc)
+
+        worker = threading.Thread(target=far_goto, daemon=True)
+        worker.start()
+        link.wait_for(lambda _s: False, 1.5)
+        link.cancel()
+        worker.join(5.0)
+        assert ended and not worker.is_alive(), "the cancelled go-to went on"
+        here = link.hold_here().position_ned_m
+        link.wait_for(lambda _s: False, 2.0)
+        assert link.state().distance_to_m(here) < 0.3  # its target no longer moves on
+        link.land(timeout_s=60)

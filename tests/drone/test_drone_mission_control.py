@@ -132,6 +132,23 @@ def test_pause_holds_the_drone_and_resume_finishes_the_goto(fleet) -> None:
     assert link.state().distance_to_m((12.0, 0.0, -2.0)) < 0.6
 
 
+def test_a_goto_steps_speed_reaches_the_vehicle_through_the_drones_agent(fleet) -> None:
+    """`speed_m_s` on a goto step: the agent's link moves the target at that speed (a plain 3 m go-to
+    is over in ~2.5 s), and a speed on any other drone action is refused when the file is read."""
+    from pydantic import ValidationError
+
+    slow = {"type": "drone", "name": "slow", "action": "goto", "position_ned_m": [3.0, 0.0, -2.0],
+            "tolerance_m": 0.3, "speed_m_s": 0.5}
+    result = _engine(fleet, *UP, slow).run()
+    assert result.outcome == "success", result.reason
+    record = next(r for r in result.records("drone") if r.name == "slow")
+    assert record.ended_s - record.started_s >= (3.0 - 0.3) / 0.5
+    assert fleet.link.state().distance_to_m((3.0, 0.0, -2.0)) < 0.5
+    with pytest.raises(ValidationError, match="speed_m_s"):
+        MissionSpec.model_validate({"name": "t", "steps": [{"type": "drone", "action": "hold",
+                                                            "duration_s": 1.0, "speed_m_s": 0.5}]})
+
+
 def test_the_mode_step_flies_px4_through_offboard(drone_fleet) -> None:
     px4 = drone_fleet("--autopilot", "px4", "--time-scale", "3", setpoint_hz=10)
     result = _engine(px4, *_mode_mission("OFFBOARD")).run()
