@@ -132,5 +132,8 @@ steps:
     action: relax
   - {type: wait, name: let the arm hang, duration_s: 1.0}
   - {type: drone, name: climb away, action: goto, position_ned_m: [2.2, 0.0, -1.8], tolerance_m: 0.3}
+  # the put-down and the release are judged from the cables, which cannot see the barrel tip over; in
+  # simulation the scene can (once the arm's simulation has caught up with the climb away)
+  - {type: check_placed, name: the barrel stands on the pad, device: drone_arm, object: barrel}
   - {type: drone, name: move aside, action: goto, position_ned_m: [-1.0, 0.0, -1.8], tolerance_m: 0.3}
   - {type: drone, name: land, action: land}

@@ -187,6 +187,15 @@ class CheckLiftedStep(StepBase):
     object: str
 
 
+class CheckPlacedStep(StepBase):
+    """After a put-down and release: the object stands where it was put (judged in its simulation)."""
+
+    type: Literal["check_placed"] = "check_placed"
+    device: DEVICE
+    object: str
+    max_tilt_deg: float = Field(15.0, gt=0, le=90.0, description="fail when it leans more than this (deg)")
+
+
 # --- strategies (the paper's Figures 3, 5 and 6) ------------------------------------------------------
 class Target(_Frozen):
     """Where the object is: a scene object by name, a position, or polar (p, α) in the arm's plane."""
@@ -414,6 +423,7 @@ Step = Annotated[
     | SceneStep
     | DroneStep
     | CheckLiftedStep
+    | CheckPlacedStep
     | OctopusGraspStep
     | CalibrateContactStep
     | WhipCurlStep

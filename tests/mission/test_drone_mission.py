@@ -487,3 +487,33 @@ def test_check_lifted_fails_when_nothing_was_grasped_or_the_barrel_stayed_behind
         behaviour.start(engine.ctx)
         assert behaviour.update(engine.ctx).value == "failure"
         assert "not lifted" in behaviour.message and record.measured["mount_rise_m"] > 0.4
+
+
+@pytest.mark.parametrize("lying", [False, True])
+def test_check_placed_passes_a_standing_barrel_and_fails_one_on_its_side(lying: bool) -> None:
+    """The release is judged from the cables, which cannot see a barrel tip over; `check_placed`
+    judges it in the scene: the mission's pad and barrel, standing or laid on its side."""
+    from spirob_fleet.device_config import load_device_file
+    from spirob_fleet.mission.engine import MissionEngine
+    from spirob_fleet.mission.local import LocalFleet
+    from spirob_fleet.mission.spec import MissionSpec
+
+    raw = _mission_steps()
+    scene = json.loads(json.dumps(raw["scene"]))
+    barrel = next(o for o in scene["drone_arm"] if o["kind"] == "barrel")
+    if lying:  # on its side (90° about x), resting on the pad
+        barrel.update(quat_wxyz=[0.7071068, 0.7071068, 0.0, 0.0], position_m=[0.0, 3.14, 0.25])
+    steps = [raw["steps"][0], {"type": "wait", "duration_s": 1.0},
+             {"type": "check_placed", "device": "drone_arm", "object": "barrel"}]
+    with LocalFleet([load_device_file(ROOT / "devices" / "drone_arm.yaml")]) as fleet:
+        fleet.backends["drone_arm"].set_mount_pose((0.0, 1.0, 2.5), (0.7071068, 0.0, 0.0, 0.7071068))
+        spec = MissionSpec.model_validate({"name": "t", "scene": scene, "steps": steps})
+        result = MissionEngine(spec, fleet).run()
+    record = result.records("check_placed")[0]
+    assert record.measured["judged"] is True
+    if lying:
+        assert result.outcome == "failure" and "did not stay standing" in result.reason, result.reason
+        assert record.measured["tilt_deg"] > 60
+    else:
+        assert result.outcome == "success", result.reason
+        assert record.measured["tilt_deg"] < 2
