@@ -11,22 +11,12 @@ upright. On hardware there is no scene to judge from: the step says so (`judged:
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-
+from spirob_fleet.drone.frames import tilt_deg
 from spirob_fleet.errors import SpirobError
 from spirob_fleet.mission.behaviour import Behaviour, Status
 from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext
 from spirob_fleet.mission.device_sync import DeviceSync
-
-
-def tilt_deg(quat_wxyz: Sequence[float]) -> float:
-    """The angle between a body's z axis and the world's (deg): 0 upright, 90 on its side."""
-    w, x, y, z = (float(v) for v in quat_wxyz)
-    norm = w * w + x * x + y * y + z * z
-    up = 1.0 - 2.0 * (x * x + y * y) / norm if norm > 0 else 1.0
-    return math.degrees(math.acos(max(-1.0, min(1.0, up))))
 
 
 class CheckPlacedBehaviour(Behaviour):
