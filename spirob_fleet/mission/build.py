@@ -17,7 +17,7 @@ STEP_ADAPTER: TypeAdapter = TypeAdapter(Step)
 
 LeafFactory = Callable[[Any, StepRecord], Behaviour]
 
-LEAVES: dict[str, LeafFactory] = {
+BASIC_LEAVES: dict[str, LeafFactory] = {
     "cables": basic.CablesBehaviour,
     "wait": basic.WaitBehaviour,
     "activate": basic.ActivateBehaviour,
@@ -25,25 +25,46 @@ LEAVES: dict[str, LeafFactory] = {
     "move_mount": basic.MoveMountBehaviour,
     "scene": basic.SceneBehaviour,
 }
-"""Behaviours of the leaf steps; strategies and the drone register theirs with `register_leaf`."""
+"""Behaviours of the engine's own leaf steps."""
 
 
-def register_leaf(step_type: str, factory: LeafFactory) -> None:
-    """Add the behaviour of a step type (the strategy and drone modules call this on import)."""
-    LEAVES[step_type] = factory
+def leaves() -> dict[str, LeafFactory]:
+    """The behaviour of every leaf step type: the engine's own, the drone's, the strategies'. Named
+    here, one list (nothing registers itself on import); the modules are imported when first asked
+    for, since they import the engine's modules."""
+    from spirob_fleet.mission import drone_step
+    from spirob_fleet.mission.strategies import (
+        array,
+        lift_check,
+        octopus,
+        octopus_calibrate,
+        place_check,
+        set_down,
+        whip,
+        whip_grasp,
+    )
 
-
-def _load_extensions() -> None:
-    from spirob_fleet.mission import drone_step, strategies  # noqa: F401  (they register their behaviours)
+    return {
+        **BASIC_LEAVES,
+        "drone": drone_step.DroneBehaviour,
+        "check_lifted": lift_check.CheckLiftedBehaviour,
+        "check_placed": place_check.CheckPlacedBehaviour,
+        "octopus_grasp": octopus.OctopusGraspBehaviour,
+        "calibrate_contact": octopus_calibrate.CalibrateContactBehaviour,
+        "whip_curl": whip.WhipCurlBehaviour,
+        "whip_grasp": whip_grasp.WhipGraspBehaviour,
+        "set_down": set_down.SetDownBehaviour,
+        "array_pick": array.ArrayPickBehaviour,
+    }
 
 
 def check_buildable(steps: list[Any]) -> None:
     """Raise MissionError for a step type this installation has no behaviour for."""
-    _load_extensions()
+    known = leaves()
 
     def walk(step: Any) -> None:
         kind = step.type
-        if kind not in LEAVES and kind not in ("sequence", "parallel", "repeat"):
+        if kind not in known and kind not in ("sequence", "parallel", "repeat"):
             raise MissionError(f"step type {kind!r} has no behaviour here", hint="update spirob-fleet")
         for child in getattr(step, "steps", None) or []:
             walk(child)
@@ -73,6 +94,6 @@ def build_guard(step: Any, path: str, parent: StepRecord | None = None) -> Guard
     elif kind == "repeat":
         factory = lambda: composite.RepeatBehaviour(step, record, build_guard, STEP_ADAPTER)  # noqa: E731
     else:
-        leaf = LEAVES[kind]
+        leaf = leaves()[kind]
         factory = lambda: leaf(step, record)  # noqa: E731
     return Guard(step, record, factory, recovery)

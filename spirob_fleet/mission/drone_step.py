@@ -16,7 +16,6 @@ from typing import Any
 from spirob_fleet.drone.errors import Cancelled
 from spirob_fleet.errors import SpirobError
 from spirob_fleet.mission.behaviour import Behaviour, Status
-from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError, waypoint_ned_m
 
 RESUMABLE = ("goto", "hold", "yaw")
@@ -120,6 +119,3 @@ class DroneBehaviour(Behaviour):
         if link is not None:
             link.cancel()
         self._thread.join(timeout=STOP_JOIN_S)
-
-
-register_leaf("drone", DroneBehaviour)

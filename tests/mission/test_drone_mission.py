@@ -449,13 +449,13 @@ def test_the_missions_flight_to_the_hover_point_live_with_the_arm_following(
 
 # --- check_lifted (its own step; the `drone` step is the DroneLink action alone) ---------------------------
 def test_the_drone_step_type_is_registered_once_and_check_lifted_is_its_own_step() -> None:
-    from spirob_fleet.mission.build import LEAVES, check_buildable
+    from spirob_fleet.mission.build import check_buildable, leaves
     from spirob_fleet.mission.drone_step import DroneBehaviour
     from spirob_fleet.mission.spec import load_mission
 
-    check_buildable(load_mission(MISSION).steps)  # imports every strategy module
-    assert LEAVES["drone"] is DroneBehaviour
-    assert "check_lifted" in LEAVES
+    check_buildable(load_mission(MISSION).steps)
+    assert leaves()["drone"] is DroneBehaviour
+    assert "check_lifted" in leaves()
 
 
 def test_check_lifted_fails_when_nothing_was_grasped_or_the_barrel_stayed_behind() -> None:

@@ -271,3 +271,16 @@ def test_a_device_stopped_under_a_step_fails_it_at_once_not_at_its_timeout(ideal
     rec = result.records("cables")[0]
     assert "planar_arm stopped under the step: it is inactive" in rec.message
     assert rec.duration_s < 1.0  # not the 5 s hold, nor the 30 s timeout
+
+
+def test_every_step_type_a_mission_file_may_name_has_exactly_the_behaviour_build_names() -> None:
+    """One list: the spec's step types (less the composites) are the keys of `build.leaves()`, and a
+    new step type without a behaviour (or a behaviour for no step type) fails here, not in a run."""
+    import typing
+
+    from spirob_fleet.mission.build import leaves
+    from spirob_fleet.mission.spec import Step
+
+    union = typing.get_args(Step)[0]
+    types = {model.model_fields["type"].default for model in typing.get_args(union)}
+    assert types - {"sequence", "parallel", "repeat"} == set(leaves())

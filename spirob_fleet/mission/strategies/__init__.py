@@ -1,11 +1,4 @@
-"""The paper's grasping strategies as mission behaviours.
+"""The paper's grasping strategies as mission behaviours (one module per step type family).
 
-Each module here registers its step types with `spirob_fleet.mission.build.register_leaf` when
-imported; importing this package imports all of them.
+`spirob_fleet.mission.build.leaves` names each module's behaviour for its step type.
 """
-
-import importlib
-import pkgutil
-
-for _module in pkgutil.iter_modules(__path__):
-    importlib.import_module(f"{__name__}.{_module.name}")

@@ -39,7 +39,6 @@ import math
 from typing import Any
 
 from spirob_fleet.mission.behaviour import Behaviour, Status
-from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError, cable_indices
 
 GRASP_GROUP = "inner"
@@ -301,6 +300,3 @@ class ArrayPickBehaviour(Behaviour):
         """Leave the gripper open and unloaded (both groups relaxed)."""
         if hasattr(self, "grasp"):
             self._open_gripper(ctx)
-
-
-register_leaf("array_pick", ArrayPickBehaviour)

@@ -19,7 +19,6 @@ from typing import Any
 
 from spirob_fleet.errors import SpirobError
 from spirob_fleet.mission.behaviour import Behaviour, Status
-from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext
 from spirob_fleet.mission.device_sync import DeviceSync
 
@@ -132,6 +131,3 @@ def held_lift(ctx: MissionContext, sample: dict[str, Any]) -> dict[str, dict[str
         out[key] = {"mount_rise_m": round(mount_rise, 4), "object_rise_m": round(object_rise, 4),
                     "sim_s": sample.get(device, {}).get("sim_s"), "lifted": lifted}
     return out
-
-
-register_leaf("check_lifted", CheckLiftedBehaviour)

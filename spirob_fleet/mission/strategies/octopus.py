@@ -26,7 +26,6 @@ from typing import Any
 
 from spirob_fleet.cable.models import CableMode
 from spirob_fleet.mission.behaviour import Behaviour, Status
-from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext
 from spirob_fleet.mission.port import cable_command
 from spirob_fleet.mission.strategies import octopus_rule as rule
@@ -349,6 +348,3 @@ def _empty_grasp_length(calibration: dict[str, Any], grasp_n: float) -> float | 
     if isinstance(length, int | float) and isinstance(tension, int | float) and abs(tension - grasp_n) < 1.0:
         return float(length)
     return None
-
-
-register_leaf("octopus_grasp", OctopusGraspBehaviour)

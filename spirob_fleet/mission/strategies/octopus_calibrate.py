@@ -21,7 +21,6 @@ from typing import Any
 
 from spirob_fleet.cable.models import CableMode
 from spirob_fleet.mission.behaviour import Behaviour, Status
-from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.calibration import store_of
 from spirob_fleet.mission.context import MissionContext
 from spirob_fleet.mission.port import cable_command
@@ -173,6 +172,3 @@ class CalibrateContactBehaviour(Behaviour):
             empty_grasp_length_m=self.empty_grasp_length_m,
             calibration_file=str(store.path(self.device)),
         )
-
-
-register_leaf("calibrate_contact", CalibrateContactBehaviour)

@@ -14,7 +14,6 @@ from __future__ import annotations
 from spirob_fleet.drone.frames import tilt_deg
 from spirob_fleet.errors import SpirobError
 from spirob_fleet.mission.behaviour import Behaviour, Status
-from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext
 from spirob_fleet.mission.device_sync import DeviceSync
 
@@ -49,6 +48,3 @@ class CheckPlacedBehaviour(Behaviour):
             return self.fail(f"{step.object!r} is tilted {tilt:.0f}° (more than {step.max_tilt_deg:g}°): "
                              "it did not stay standing where it was put")
         return self.succeed(f"{step.object!r} stands ({tilt:.0f}° from upright)")
-
-
-register_leaf("check_placed", CheckPlacedBehaviour)

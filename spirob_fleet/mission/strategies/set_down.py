@@ -41,7 +41,6 @@ import collections
 from typing import Any
 
 from spirob_fleet.mission.behaviour import Behaviour, Status
-from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, cable_indices, drone_link
 from spirob_fleet.mission.device_sync import DeviceSync
 from spirob_fleet.mission.port import cable_reading
@@ -237,6 +236,3 @@ class SetDownBehaviour(Behaviour):
             return self.fail(f"the drone did not get back to the set-down point ({self.set_down_d:.2f} m "
                              f"down) in {RETURN_WALL_S:g} s: it is at {down:.2f} m")
         return Status.RUNNING
-
-
-register_leaf("set_down", SetDownBehaviour)

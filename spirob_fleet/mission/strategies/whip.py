@@ -24,7 +24,6 @@ measured (`phase_s`, `phase_wall_s`).
 from __future__ import annotations
 
 from spirob_fleet.mission.behaviour import Behaviour, Status
-from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError, cable_indices
 from spirob_fleet.mission.strategies.lift_check import held_reference
 
@@ -191,6 +190,3 @@ class WhipCurlBehaviour(Behaviour):
 
     def stop(self, ctx: MissionContext) -> None:
         """Leave the curl on if it succeeded (the object is held); nothing else to undo."""
-
-
-register_leaf("whip_curl", WhipCurlBehaviour)

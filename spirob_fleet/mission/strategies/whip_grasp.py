@@ -43,7 +43,6 @@ from typing import Any
 
 from spirob_fleet.drone.frames import tilt_deg
 from spirob_fleet.mission.behaviour import Behaviour, Status
-from spirob_fleet.mission.build import register_leaf
 from spirob_fleet.mission.context import MissionContext, MissionError, drone_link
 from spirob_fleet.mission.device_sync import DeviceSync
 from spirob_fleet.mission.strategies.lift_check import held_reference
@@ -353,6 +352,3 @@ class WhipGraspBehaviour(Behaviour):
 
     def stop(self, ctx: MissionContext) -> None:
         """Leave the grip on when held (the object is in the arm); the engine's safe pass does the rest."""
-
-
-register_leaf("whip_grasp", WhipGraspBehaviour)
