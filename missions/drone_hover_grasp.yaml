@@ -15,7 +15,9 @@
 # with set_down, 43/50 on fresh seed 1872153528 (4.1.0); with its 5 cm back-off and 12 whips (code
 # 1141b3d, before the 1 m knock limit), 45/50 on fresh seed 2185209092 and 45/50 on fresh seed 989200154 (4.1.0); successes took 1-10 whips.
 # Live (`spirob-fleet up --only devices/drone.yaml devices/drone_arm.yaml`, then this mission): 10/10 in
-# a row with the fixed put-down (92-486 s a run); the demo (`./scripts/demo`, e09e8fc): 5 of 5 runs
+# a row with the fixed put-down (92-486 s a run); with set_down bounded by its readings and check_placed
+# (149dbe2), the 9 runs that finished all succeeded (286-1019 s a run: the arm's simulation, 0.73-0.8x
+# real time holding the barrel, sends set_down its readings 42-212 s late, and it waits); the demo (`./scripts/demo`, e09e8fc): 5 of 5 runs
 # (1-4 whips, 121-1017 s; in the 4-whip run the arm's simulation, at ~0.5x real time, was 442 s behind
 # the drone at the set-down, under the agent's 600 s lag cap). Steps that act on or judge the arm's
 # physics wait for a lagging simulation to reach the drone's time (spirob_fleet/mission/device_sync.py).
