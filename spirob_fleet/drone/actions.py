@@ -350,8 +350,8 @@ class _Leg:
             return True
         due_m = self.speed_m_s * (self.link.clock() - self.t0)
         f = 1.0 if self.length_m <= 0 else min(1.0, due_m / self.length_m)
-        target = tuple(a + (b - a) * f for a, b in zip(self.start, self.point, strict=True))
+        self.done = f >= 1.0  # (the end point itself: a start not known, not finite, has length 0)
+        target = self.point if self.done else tuple(
+            a + (b - a) * f for a, b in zip(self.start, self.point, strict=True))
         self.link.set_position_target_ned(*target, self.yaw_deg)
-        self.done = f >= 1.0
         return self.done
-

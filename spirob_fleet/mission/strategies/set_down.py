@@ -100,7 +100,6 @@ class SetDownBehaviour(Behaviour):
     def _hover(self, ctx: MissionContext, down_m: float) -> None:
         """Hover here; the descent starts after the baseline (or at once, the carry known)."""
         now = ctx.now_s()
-        self.lower_from_d = down_m
         self._send_target(now, down_m)
         if self.carry_n is None:
             self.samples.clear()
@@ -158,7 +157,7 @@ class SetDownBehaviour(Behaviour):
         bottom_d = self.start_d + step.max_descent_m
         if self.bottom_s is None:
             if self.pace_t0 is None:
-                self.pace_t0, self.pace_from_d = now, self.lower_from_d
+                self.pace_t0 = now  # pace_from_d: the hover's target (_hover)
                 self.lowered_s = now if self.lowered_s is None else self.lowered_s
             paced_d = self.pace_from_d + step.speed_m_s * (now - self.pace_t0)
             wanted = min(paced_d, bottom_d, self._confirmed_limit_d())
