@@ -175,8 +175,12 @@ def _sibling(name: str) -> Any:
     return module
 
 
-def calibrate(store_dir: str, margin: float | None = None) -> dict[str, Any]:
-    """Run the calibrate_contact mission once (nothing in the scene); return the stored calibration."""
+def calibrate(
+    store_dir: str, margin: float | None = None, f1_range_n: tuple[float, float] | None = None
+) -> dict[str, Any]:
+    """Run the calibrate_contact mission once (nothing in the scene); return the stored calibration.
+    Its runs hold F1⁰ over `f1_range_n`, else over what the store's F1⁰ rule can choose (a map
+    stored first: the map's F1⁰)."""
     from spirob_fleet.mission.calibration import CalibrationStore
     from spirob_fleet.mission.engine import MissionEngine
     from spirob_fleet.mission.local import LocalFleet
@@ -184,11 +188,13 @@ def calibrate(store_dir: str, margin: float | None = None) -> dict[str, Any]:
 
     store = CalibrationStore(store_dir)
     spec = load_mission(ROOT / "missions" / "calibrate_contact.yaml")
+    update: dict[str, Any] = {}
     if margin is not None:
-        steps = [
-            s.model_copy(update={"margin": margin}) if s.type == "calibrate_contact" else s
-            for s in spec.steps
-        ]
+        update["margin"] = margin
+    if f1_range_n is not None:
+        update["f1_range_n"] = f1_range_n
+    if update:
+        steps = [s.model_copy(update=update) if s.type == "calibrate_contact" else s for s in spec.steps]
         spec = spec.model_copy(update={"steps": steps})
     with LocalFleet.from_files([DEVICE_FILE]) as fleet:
         result = MissionEngine(spec, fleet, calibration=store.get).run()
@@ -409,18 +415,19 @@ def main(argv: list[str] | None = None) -> int:
                 + ("\n(--outside-ok runs those outside the mapped area anyway)" if area is not None else "")
             )
     with tempfile.TemporaryDirectory(prefix="grasp_cal_") as store:
+        # the map goes in first: the calibration's runs cover the F1⁰ the map can choose
+        f1_rule = "linear: --coeffs" if args.coeffs else "linear: the device's c0..c2"
+        if not args.coeffs and not args.fit and not args.linear:
+            f1_rule = "map: " + store_f1_map(store, args.area)
+        print(f"F1⁰ rule: {f1_rule}")
         cal = calibrate(store, args.margin)
         print(
             f"calibrated: threshold {cal['contact_current_a']:.3f} A at F1⁰ = "
             f"{cal['contact_reference_f1_n']:.1f} N, "
             f"slope {cal['contact_current_slope_a_per_n'] * 1000:.1f} mA/N, "
-            f"per-pull profile of {len(cal['contact_profile_f1_n'])} runs, empty grasp at "
+            f"runs at F1⁰ {', '.join(f'{f:g}' for f in cal['contact_profile_f1_n'])} N, empty grasp at "
             f"{cal['empty_grasp_length_m'] * 100:.1f} cm"
         )
-        f1_rule = "linear: --coeffs" if args.coeffs else "linear: the device's c0..c2"
-        if not args.coeffs and not args.fit and not args.linear:
-            f1_rule = "map: " + store_f1_map(store, args.area)
-        print(f"F1⁰ rule: {f1_rule}")
         positions = [parse_position(p) for p in args.positions]
         objects = [(name, object_spec(name, not args.free)) for name in args.objects]
         base: dict[str, Any] = {"store": store}

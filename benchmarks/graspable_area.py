@@ -277,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"envelope: {len(envelope['alpha_deg'])} bins, furthest {max(envelope['radius_m']):.3f} m")
     cells = _cells()
     with tempfile.TemporaryDirectory(prefix="area_cal_") as store, gs.ArmAtRest() as rest:
-        cal = gs.calibrate(store)
+        cal = gs.calibrate(store, f1_range_n=(min(args.f1), max(args.f1)))  # the runs cover the sweep
         coarse = {
             size: [c for c in grid_points(envelope, args.grid_m, size / 2) if c[0] ** 2 + c[1] ** 2 > 0]
             for size in args.sizes

@@ -233,6 +233,10 @@ class OctopusGraspStep(StepBase):
     )
     contact_current_a: Current | None = Field(None, gt=0, description="default: the device's calibration")
     wrap_time_s: Duration = Field(1.5, gt=0)
+    wrap_speed_m_s: Speed | None = Field(
+        None, gt=0, description="wrap with the reaching cable pulled at this speed; default: held at its "
+        "tension at contact (the paper's)"
+    )
     grasp_tension_n: Force | None = Field(None, gt=0)
     transfer_length_m: Length = Field(0.0, ge=0)
     max_reach_length_m: Length | None = Field(None, gt=0)
@@ -246,8 +250,17 @@ class CalibrateContactStep(StepBase):
     runs: int = Field(3, ge=1, le=50)
     margin: float = Field(1.25, gt=1.0)
     target: Target = Target(p_m=0.2, alpha_rad=0.5)
+    f1_range_n: tuple[Force, Force] | None = None
+    """The lowest and highest F1⁰ the runs hold (spread evenly); None: those the device's F1⁰ rule
+    can choose (its map's, else the target's F1⁰ ± 4 N)."""
     hold_cable: str | int = 0
     reach_cable: str | int = 1
+
+    @model_validator(mode="after")
+    def _range_in_order(self) -> CalibrateContactStep:
+        if self.f1_range_n is not None and not 0 < self.f1_range_n[0] <= self.f1_range_n[1]:
+            raise ValueError(f"f1_range_n {list(self.f1_range_n)}: give [low, high] with 0 < low <= high")
+        return self
 
 
 class WhipCurlStep(StepBase):

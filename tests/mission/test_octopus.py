@@ -14,6 +14,7 @@ import pytest
 from spirob_fleet.mission.calibration import CalibrationError, CalibrationStore
 from spirob_fleet.mission.engine import MissionEngine
 from spirob_fleet.mission.local import LocalFleet
+from spirob_fleet.mission.strategies.octopus_map import CALIBRATION_KEY as F1_MAP_KEY
 from spirob_fleet.mission.strategies.octopus_rule import (
     RISE_FLOOR_A,
     RISE_GAP_S,
@@ -341,9 +342,11 @@ def test_calibration_stores_a_threshold_over_the_no_contact_current(calibrated) 
             assert current < threshold.at(f1, i * 0.005)
     assert cal["empty_grasp_length_m"] < -0.05  # with nothing in it the arm curls on itself
     assert rec_message(result).startswith("threshold ")
-    rises = cal["contact_rise_profile_a"]  # the largest no-contact rise, bin by bin over the pull
-    assert len(rises) == len(cal["contact_profile_current_a"][0]) and all(0.0 <= r < 0.5 for r in rises)
-    assert threshold.rise_at(0.05) >= RISE_FLOOR_A
+    rises = cal["contact_rise_profile_a"]  # each run's largest no-contact rise, bin by bin over the pull
+    assert cal["contact_rise_profile_f1_n"] == f1s and len(rises) == len(f1s)
+    for row in rises:
+        assert len(row) == len(cal["contact_profile_current_a"][0]) and all(0.0 <= r < 0.5 for r in row)
+    assert threshold.rise_at(0.05, f1s[0]) >= RISE_FLOOR_A
 
 
 def test_the_rise_is_the_current_over_its_own_recent_course() -> None:
@@ -362,6 +365,46 @@ def test_the_rise_threshold_follows_the_pull_and_is_off_without_a_profile() -> N
     assert t.rise_at(0.0075) == pytest.approx(1.1 * 0.01 + RISE_FLOOR_A)
     assert Threshold.from_calibration(t.to_calibration()).rise_at(0.01) == t.rise_at(0.01)
     assert Threshold(0.5, 0.0, 10.0, "step").rise_at(0.05) is None
+
+
+def test_the_rise_threshold_comes_from_the_runs_near_the_reachs_holding_tension() -> None:
+    rows = ((0.10, 0.10), (0.01, 0.01), (0.02, 0.03))  # runs at 5, 10 and 15 N (rises per 5 mm bin)
+    t = Threshold(0.5, 0.0, 10.0, "calibration", 1.0, rise_profile_a=rows,
+                  rise_profile_f1_n=(5.0, 10.0, 15.0))
+    assert t.rise_at(0.0, 5.0) == pytest.approx(0.10 + RISE_FLOOR_A)  # the 5 N run's jump (and 10 N's)
+    assert t.rise_at(0.005, 15.0) == pytest.approx(0.03 + RISE_FLOOR_A)  # 10 and 15 N: not 5 N's jump
+    assert t.rise_at(0.0, 30.0) == pytest.approx(0.02 + RISE_FLOOR_A)  # above every run: the nearest
+    assert t.rise_at(0.0) == pytest.approx(0.10 + RISE_FLOOR_A)  # no F1⁰ given: the largest of all
+    again = Threshold.from_calibration(t.to_calibration())
+    f1s = (5.0, 12.0, 15.0)
+    assert [again.rise_at(0.0, f) for f in f1s] == [t.rise_at(0.0, f) for f in f1s]
+    flat = Threshold.from_calibration({"contact_current_a": 0.5, "contact_rise_profile_a": [0.1, 0.0]})
+    # the older form, one row for every F1⁰
+    assert flat.rise_at(0.0, 5.0) == flat.rise_at(0.0, 15.0) == pytest.approx(0.1 + RISE_FLOOR_A)
+
+
+def test_calibrated_over_the_maps_f1_a_low_f1_reach_sees_no_touch_in_thin_air(tmp_path: Path) -> None:
+    """Calibrated at 11–19 N only, every 5 N reach "touched" 6.5 cm into its pull with nothing there
+    (the unloaded arm's current jumps there at low F1⁰; issue #13). The runs now cover what the
+    device's F1⁰ map can choose, so a 5 N reach with nothing to touch goes its whole length."""
+    store = CalibrationStore(tmp_path)
+    points = [[0.05, 0.25, 0.05, [5.0], [5.0, 15.0]], [0.05, 0.30, 0.10, [15.0], [5.0, 15.0]]]
+    store.update(ARM, {F1_MAP_KEY: {"source": "test", "points": points}})
+    result, _ = run([{**CALIBRATE, "runs": 3}], store=store)
+    assert result.outcome == "success", result.reason
+    rec = result.records("calibrate_contact")[0]
+    assert rec.measured["f1_n"] == [5.0, 10.0, 15.0] and "map" in rec.measured["f1_from"]
+    step = {k: v for k, v in GRASP.items() if k != "contact_current_a"}
+    reach = {**step, "target": {"p_m": 0.25, "alpha_rad": 0.2}, "c0": 5.0, "c1": 0.0, "c2": 0.0}
+    result, _ = run([reach], store=store)
+    grasp = result.records("octopus_grasp")[0]
+    assert grasp.measured["f1_n"] == 5.0
+    assert "no contact after pulling the reaching cable 16.0 cm" in grasp.message, grasp.message
+
+
+def test_a_calibration_range_given_in_the_step_is_checked() -> None:
+    with pytest.raises(ValueError, match="f1_range_n"):
+        mission({**CALIBRATE, "f1_range_n": [15.0, 5.0]})
 
 
 def rec_message(result: Any) -> str:

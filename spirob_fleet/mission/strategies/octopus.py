@@ -155,9 +155,12 @@ class OctopusGraspBehaviour(Behaviour):
                 cable_command(r, CableMode.SPEED, -self.speed),
             ]
         elif phase is Phase.WRAPPING:
+            wrap_speed = self.step.wrap_speed_m_s
             cmds = [
                 cable_command(h, CableMode.FORCE, self._wrap_hold_n(ctx)),
-                cable_command(r, CableMode.FORCE, self.wrap_reach_n),
+                cable_command(r, CableMode.FORCE, self.wrap_reach_n)
+                if wrap_speed is None
+                else cable_command(r, CableMode.SPEED, -wrap_speed),
             ]
         elif phase in (Phase.GRASPING, Phase.TRANSFER):
             cmds = [cable_command(h, CableMode.RELAXED), cable_command(r, CableMode.SPEED, -self.speed)]
@@ -210,7 +213,7 @@ class OctopusGraspBehaviour(Behaviour):
     def _tick_reaching(self, ctx, hold, reach, in_phase_s, pulled_m) -> Status:
         current = abs(reach.motor_current_a)
         limit_a = self.threshold.at(self.f1_n, pulled_m)
-        rise_limit_a = self.threshold.rise_at(pulled_m)
+        rise_limit_a = self.threshold.rise_at(pulled_m, self.f1_n)
         rise_a = None
         if in_phase_s >= BLANKING_S:
             self._peak_current = max(self._peak_current, current)

@@ -7,8 +7,10 @@ length there: a grasp that ends that curled has nothing in it.
 Each run relaxes the arm (RELAX_S), packs it, and reaches as the octopus grasp does (holding cable
 in force mode at F1⁰, reaching cable pulled at constant speed) until the reaching cable has been
 pulled the grasp's max reach length, recording the largest |current| of the reaching motor (after
-the same start blanking as the grasp). Run k holds F1⁰ = the target's F1⁰ + an offset spread
-evenly over ±F1_SPREAD_N, so that the threshold covers the holding tensions grasps will use.
+the same start blanking as the grasp). The runs' F1⁰ cover the holding tensions grasps will use,
+spread evenly over the step's `f1_range_n`; without it, over every F1⁰ the device's graspable-area
+map (octopus_map.py, in its calibration) can choose; without a map, over the target's F1⁰ ±
+F1_SPREAD_N.
 Threshold = margin × the largest no-contact current (one F1⁰), or margin × a line through the
 largest currents in F1⁰ (several), shifted up to cover every run. The threshold goes into
 ctx.variables (for later steps of the same mission) and the device's calibration store.
@@ -43,16 +45,24 @@ class CalibrateContactBehaviour(Behaviour):
         self.device = step.device
         ctx.drive(self.device)
         self.hold, self.reach = rule.hold_and_reach(ctx, self.device, step.hold_cable, step.reach_cable)
-        coeffs = rule.coefficients(step, rule.device_calibration(ctx, self.device))
+        calibration = rule.device_calibration(ctx, self.device)
+        coeffs = rule.coefficients(step, calibration)
+        f1_map = rule.f1_map(step, calibration)
         p, alpha, _ = rule.target_polar(ctx, self.device, step.target)
-        centre = coeffs.f1_n(p, alpha)
-        if step.runs == 1:
-            self.f1s = [centre]
+        if step.f1_range_n is not None:
+            low, high = (float(f) for f in step.f1_range_n)
+            self.f1s_from = "the step's f1_range_n"
+        elif f1_map is not None:
+            low, high = f1_map.f1_range_n()
+            self.f1s_from = f"the map's F1⁰ range ({f1_map.source})"
         else:
-            self.f1s = [
-                max(rule.F1_MIN_N, centre - F1_SPREAD_N + 2 * F1_SPREAD_N * k / (step.runs - 1))
-                for k in range(step.runs)
-            ]
+            centre = coeffs.f1_n(p, alpha)
+            low, high = max(rule.F1_MIN_N, centre - F1_SPREAD_N), centre + F1_SPREAD_N
+            self.f1s_from = f"the target's F1⁰ ± {F1_SPREAD_N:g} N ({coeffs.source})"
+        if step.runs == 1:
+            self.f1s = [(low + high) / 2]
+        else:
+            self.f1s = [low + (high - low) * k / (step.runs - 1) for k in range(step.runs)]
         self.peaks: list[float] = []
         self.profiles: list[list[float]] = []
         self.rise_profiles: list[list[float]] = []
@@ -61,6 +71,7 @@ class CalibrateContactBehaviour(Behaviour):
             runs=step.runs,
             margin=step.margin,
             f1_n=self.f1s,
+            f1_from=self.f1s_from,
             peak_current_a=self.peaks,
             max_reach_length_m=grasp.DEFAULT_MAX_REACH_LENGTH_M,
         )

@@ -88,6 +88,11 @@ class MapRule:
                 votes[f] = votes.get(f, 0.0) + w * q.vote(f)
         return votes
 
+    def f1_range_n(self) -> tuple[float, float]:
+        """The lowest and highest F1⁰ the rule can choose (every F1⁰ the map tried)."""
+        f1s = {f for q in self.points for f in (*q.f1_n, *q.tried_f1_n)}
+        return min(f1s), max(f1s)
+
     def f1_n(self, p_m: float, alpha_rad: float, size_m: float | None = None) -> float:
         """The F1⁰ with the highest vote at (p, α); ties go to the higher F1⁰ (the arm stays tighter)."""
         votes = self.scores(p_m * math.cos(alpha_rad), p_m * math.sin(alpha_rad), size_m)

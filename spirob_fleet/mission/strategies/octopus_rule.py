@@ -15,7 +15,11 @@ A touch is also seen as a rise of the current over its own recent course in this
 the current minus a line through the last RISE_WINDOW_S of it): the paper's "increase in current"
 relative to this reach's baseline rather than to the largest current of the calibration's runs,
 which differ from one another by more than a light touch adds. Its threshold is the same kind:
-margin × the largest no-contact rise at that pull (calibration runs), plus RISE_FLOOR_A.
+margin × the largest no-contact rise at that pull, plus RISE_FLOOR_A, taken from the calibration
+runs whose F1⁰ bracket the reach's: the no-contact course depends on F1⁰ (measured: at 3–11 N the
+unloaded arm's current jumps by 0.11 A 5.5–7 cm into the pull, at 11–19 N by 0.004 A there), so a
+threshold from runs at other holding tensions saw a touch in every 5 N reach (issue #13: 40 of 100
+free trials wrapped 3–5 s before the arm touched anything).
 """
 
 from __future__ import annotations
@@ -103,16 +107,31 @@ class Threshold:
     profile_reach_m: tuple[float, ...] = ()
     profile_f1_n: tuple[float, ...] = ()
     profile_current_a: tuple[tuple[float, ...], ...] = ()
-    rise_profile_a: tuple[float, ...] = ()
-    """Largest no-contact rise (RiseTracker) per PROFILE_BIN_M of pull over the calibration's runs;
-    empty: no rise detection (a calibration made before it, or a threshold given by hand)."""
+    rise_profile_a: tuple[tuple[float, ...], ...] | tuple[float, ...] = ()
+    """Largest no-contact rise (RiseTracker) per PROFILE_BIN_M of pull: one row per calibration run,
+    at the run's F1⁰ in `rise_profile_f1_n`; a single row (a calibration made before the rows) is the
+    largest over all runs, for any F1⁰. Empty: no rise detection (a calibration made before it, or a
+    threshold given by hand)."""
+    rise_profile_f1_n: tuple[float, ...] = ()
 
-    def rise_at(self, reach_m: float) -> float | None:
-        """The rise threshold `reach_m` into the pull, or None without a rise profile."""
-        if not self.rise_profile_a:
+    def rise_at(self, reach_m: float, f1_n: float | None = None) -> float | None:
+        """The rise threshold `reach_m` into a pull at F1⁰ = `f1_n`, or None without a rise profile:
+        the largest rise of the runs within RISE_F1_WINDOW_N of f1_n, and of the two whose F1⁰ bracket
+        it (outside the calibrated F1⁰, the nearest run); without f1_n, or with a single row, the
+        largest over every run."""
+        rows = _rows(self.rise_profile_a)
+        if not rows:
             return None
-        grid = PROFILE_BIN_M * np.arange(len(self.rise_profile_a))
-        return self.margin * float(np.interp(reach_m, grid, self.rise_profile_a)) + RISE_FLOOR_A
+        f1s = self.rise_profile_f1_n
+        if f1_n is not None and len(rows) > 1 and len(f1s) == len(rows):
+            order = sorted(range(len(rows)), key=lambda k: f1s[k])
+            above = next((k for k in order if f1s[k] >= f1_n), order[-1])
+            below = next((k for k in reversed(order) if f1s[k] <= f1_n), order[0])
+            near = {k for k in order if abs(f1s[k] - f1_n) <= RISE_F1_WINDOW_N} | {above, below}
+            rows = [rows[k] for k in sorted(near)]
+        grid = PROFILE_BIN_M * np.arange(len(rows[0]))
+        largest = max(float(np.interp(reach_m, grid, row)) for row in rows)
+        return self.margin * largest + RISE_FLOOR_A
 
     def at(self, f1_n: float, reach_m: float | None = None) -> float:
         """The threshold for a reach that holds F1⁰ = f1_n, `reach_m` into its pull."""
@@ -143,7 +162,8 @@ class Threshold:
             "contact_profile_reach_m": list(self.profile_reach_m),
             "contact_profile_f1_n": list(self.profile_f1_n),
             "contact_profile_current_a": [list(r) for r in self.profile_current_a],
-            "contact_rise_profile_a": list(self.rise_profile_a),
+            "contact_rise_profile_a": [list(r) for r in _rows(self.rise_profile_a)],
+            "contact_rise_profile_f1_n": list(self.rise_profile_f1_n),
         }
 
     @classmethod
@@ -158,8 +178,18 @@ class Threshold:
             tuple(cal.get("contact_profile_reach_m", ())),
             tuple(cal.get("contact_profile_f1_n", ())),
             tuple(tuple(r) for r in cal.get("contact_profile_current_a", ())),
-            tuple(cal.get("contact_rise_profile_a", ())),
+            tuple(tuple(r) for r in _rows(cal.get("contact_rise_profile_a", ()))),
+            tuple(float(f) for f in cal.get("contact_rise_profile_f1_n", ())),
         )
+
+
+def _rows(profile: Any) -> list[tuple[float, ...]]:
+    """A rise profile as rows: a flat list (one row, the largest over every run) or a list of rows."""
+    if not profile:
+        return []
+    if isinstance(profile[0], int | float):
+        return [tuple(float(v) for v in profile)]
+    return [tuple(float(v) for v in row) for row in profile]
 
 
 PROFILE_BIN_M = 0.005
@@ -174,6 +204,11 @@ the reach's 2 cm/s): long enough to average the sensor's noise, short enough to 
 no-contact current's bends."""
 RISE_GAP_S = 0.03
 """The fitted stretch ends this long before now, so that a touch's first samples do not raise it."""
+RISE_F1_WINDOW_N = 5.0
+"""A reach's rise threshold comes from the calibration runs within this of its F1⁰: one run alone is
+one sample of a no-contact course whose rises differ from run to run (measured: the 15 N run alone
+let 62 of 100 reaches see a touch before the arm made one), and runs far from it follow another
+course (the 0.11 A jump at 3–11 N)."""
 RISE_FLOOR_A = 0.01
 """Added to a rise threshold: 5x the current sensor's noise (about 2 mA), about 0.5 N of cable
 tension on the GM6020's 15 mm spool."""
@@ -296,7 +331,7 @@ def fit_threshold_line(
 ) -> Threshold:
     """Threshold from calibration reaches: margin × the largest current, or margin × a line in F1⁰;
     with each run's binned current `profiles`, also the profile threshold (see Threshold); with each
-    run's binned rise `rise_profiles`, the rise threshold (the largest over the runs, bin by bin)."""
+    run's binned rise `rise_profiles`, the rise threshold (each run's, at its F1⁰: see rise_at)."""
     f1 = np.asarray(f1_n, float)
     peak = np.asarray(peak_current_a, float)
     extra: dict[str, Any] = {}
@@ -307,7 +342,8 @@ def fit_threshold_line(
             "profile_current_a": tuple(tuple(r) for r in profiles),
         }
     if rise_profiles:
-        extra["rise_profile_a"] = tuple(float(v) for v in np.max(np.asarray(rise_profiles, float), axis=0))
+        extra["rise_profile_a"] = tuple(tuple(float(v) for v in row) for row in rise_profiles)
+        extra["rise_profile_f1_n"] = tuple(float(v) for v in f1)
     if len(set(np.round(f1, 6))) < 2:
         return Threshold(margin * float(peak.max()), 0.0, float(f1.mean()), "calibration", margin, **extra)
     slope, intercept = np.polyfit(f1, peak, 1)
