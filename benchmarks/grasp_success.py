@@ -156,6 +156,28 @@ def store_f1_map(store_dir: str, area_path: Path) -> str:
     return source
 
 
+def parse_step_fields(items: list[str]) -> dict[str, Any]:
+    """'field=value' pairs → step fields, each checked against the octopus_grasp step (SystemExit if not)."""
+    from pydantic import ValidationError
+
+    from spirob_fleet.mission.spec import OctopusGraspStep
+
+    fields: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--step {item!r}: give FIELD=VALUE")
+        if key not in OctopusGraspStep.model_fields or key in ("type", "device", "target"):
+            raise SystemExit(f"--step {key!r} is not an octopus_grasp field a trial can set")
+        fields[key] = value
+    try:
+        checked = OctopusGraspStep.model_validate({"device": DEVICE, "target": {"p_m": 0.3, "alpha_rad": 0.3},
+                                                   **fields})
+    except ValidationError as exc:
+        raise SystemExit(f"--step: {exc.errors()[0]['loc'][0]}: {exc.errors()[0]['msg']}") from None
+    return {key: getattr(checked, key) for key in fields}
+
+
 def parse_position(text: str) -> tuple[float, float]:
     """'p_m,alpha_deg' → (p m, α rad)."""
     p, _, a = text.partition(",")
@@ -388,7 +410,15 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="F1⁰ from the linear rule (the device's c0..c2) instead of the --area map's (octopus_map.py)",
     )
+    ap.add_argument(
+        "--step",
+        nargs="+",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="octopus_grasp step fields for every trial (e.g. wrap_speed_m_s=0.01 grasp_tension_n=20)",
+    )
     args = ap.parse_args(argv)
+    step_fields = parse_step_fields(args.step)
     t0 = time.perf_counter()
     ga, gr = _sibling("graspable_area"), _sibling("grasp_random")
     fixed = not args.free
@@ -431,8 +461,9 @@ def main(argv: list[str] | None = None) -> int:
         positions = [parse_position(p) for p in args.positions]
         objects = [(name, object_spec(name, not args.free)) for name in args.objects]
         base: dict[str, Any] = {"store": store}
+        base["step"] = dict(step_fields)
         if args.coeffs:
-            base["step"] = dict(zip(("c0", "c1", "c2"), args.coeffs, strict=True))
+            base["step"].update(zip(("c0", "c1", "c2"), args.coeffs, strict=True))
         if args.fit:
             return fit(args, objects, positions, base, cal, t0)
         if draw:
@@ -486,6 +517,7 @@ def main(argv: list[str] | None = None) -> int:
         },
         "fixed_objects": not args.free,
         "f1_rule": f1_rule,
+        "step_fields": step_fields,
         "calibration": cal,
         "wall_s": wall,
         "results": results,
@@ -501,7 +533,10 @@ def fit(args, objects, positions, base, cal, t0) -> int:
     from spirob_fleet.mission.strategies.octopus_rule import fit_coefficients, fit_coefficients_to_sweep
 
     jobs = [
-        {**base, "name": n, "object": o, "p_m": p, "alpha_rad": a, "step": {"c0": f1, "c1": 0.0, "c2": 0.0}}
+        {
+            **base, "name": n, "object": o, "p_m": p, "alpha_rad": a,
+            "step": {**base["step"], "c0": f1, "c1": 0.0, "c2": 0.0},
+        }
         for n, o in objects
         for p, a in positions
         for f1 in args.f1

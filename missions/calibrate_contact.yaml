@@ -11,7 +11,7 @@ steps:
     devices: [planar_arm]
   - type: calibrate_contact
     device: planar_arm
-    runs: 5            # F1⁰ spread over the target's F1⁰ ± 4 N
+    runs: 9            # F1⁰ spread over the F1⁰ the grasp can use
     # the paper sets its threshold at the largest no-contact current ("the maximum value of the
     # current is recorded as the robot is running without contact"); the step asks margin > 1, and
     # the profile threshold adds 0.02 A (10x the current noise). At 1.1 light free objects were pushed

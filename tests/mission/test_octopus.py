@@ -346,7 +346,7 @@ def test_calibration_stores_a_threshold_over_the_no_contact_current(calibrated) 
     assert cal["contact_rise_profile_f1_n"] == f1s and len(rises) == len(f1s)
     for row in rises:
         assert len(row) == len(cal["contact_profile_current_a"][0]) and all(0.0 <= r < 0.5 for r in row)
-    assert threshold.rise_at(0.05, f1s[0]) >= RISE_FLOOR_A
+    assert threshold.rise_at(0.05) >= RISE_FLOOR_A
 
 
 def test_the_rise_is_the_current_over_its_own_recent_course() -> None:
@@ -367,26 +367,23 @@ def test_the_rise_threshold_follows_the_pull_and_is_off_without_a_profile() -> N
     assert Threshold(0.5, 0.0, 10.0, "step").rise_at(0.05) is None
 
 
-def test_the_rise_threshold_comes_from_the_runs_near_the_reachs_holding_tension() -> None:
-    rows = ((0.10, 0.10), (0.01, 0.01), (0.02, 0.03))  # runs at 5, 10 and 15 N (rises per 5 mm bin)
+def test_the_rise_threshold_is_the_largest_rise_of_every_run_at_that_pull() -> None:
+    rows = ((0.10, 0.01), (0.01, 0.01), (0.02, 0.03))  # runs at 5, 10 and 15 N (rises per 5 mm bin)
     t = Threshold(0.5, 0.0, 10.0, "calibration", 1.0, rise_profile_a=rows,
                   rise_profile_f1_n=(5.0, 10.0, 15.0))
-    assert t.rise_at(0.0, 5.0) == pytest.approx(0.10 + RISE_FLOOR_A)  # the 5 N run's jump (and 10 N's)
-    assert t.rise_at(0.005, 15.0) == pytest.approx(0.03 + RISE_FLOOR_A)  # 10 and 15 N: not 5 N's jump
-    assert t.rise_at(0.0, 30.0) == pytest.approx(0.02 + RISE_FLOOR_A)  # above every run: the nearest
-    assert t.rise_at(0.0) == pytest.approx(0.10 + RISE_FLOOR_A)  # no F1⁰ given: the largest of all
+    assert t.rise_at(0.0) == pytest.approx(0.10 + RISE_FLOOR_A)
+    assert t.rise_at(0.005) == pytest.approx(0.03 + RISE_FLOOR_A)
     again = Threshold.from_calibration(t.to_calibration())
-    f1s = (5.0, 12.0, 15.0)
-    assert [again.rise_at(0.0, f) for f in f1s] == [t.rise_at(0.0, f) for f in f1s]
+    assert again.rise_at(0.0025) == t.rise_at(0.0025) and again.rise_profile_f1_n == (5.0, 10.0, 15.0)
     flat = Threshold.from_calibration({"contact_current_a": 0.5, "contact_rise_profile_a": [0.1, 0.0]})
-    # the older form, one row for every F1⁰
-    assert flat.rise_at(0.0, 5.0) == flat.rise_at(0.0, 15.0) == pytest.approx(0.1 + RISE_FLOOR_A)
+    assert flat.rise_at(0.0) == pytest.approx(0.1 + RISE_FLOOR_A)  # the older form: one row
 
 
 def test_calibrated_over_the_maps_f1_a_low_f1_reach_sees_no_touch_in_thin_air(tmp_path: Path) -> None:
-    """Calibrated at 11–19 N only, every 5 N reach "touched" 6.5 cm into its pull with nothing there
-    (the unloaded arm's current jumps there at low F1⁰; issue #13). The runs now cover what the
-    device's F1⁰ map can choose, so a 5 N reach with nothing to touch goes its whole length."""
+    """Calibrated at 11–19 N only, a 5 N reach "touched" 6.5 cm into its pull with nothing there (the
+    unloaded arm's current jumps once, 3–6.5 cm in, at a pull that differs from run to run; issue #13).
+    The runs now cover what the device's F1⁰ map can choose, so a 5 N reach with nothing to touch goes
+    its whole length."""
     store = CalibrationStore(tmp_path)
     points = [[0.05, 0.25, 0.05, [5.0], [5.0, 15.0]], [0.05, 0.30, 0.10, [15.0], [5.0, 15.0]]]
     store.update(ARM, {F1_MAP_KEY: {"source": "test", "points": points}})

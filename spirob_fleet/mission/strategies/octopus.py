@@ -213,7 +213,7 @@ class OctopusGraspBehaviour(Behaviour):
     def _tick_reaching(self, ctx, hold, reach, in_phase_s, pulled_m) -> Status:
         current = abs(reach.motor_current_a)
         limit_a = self.threshold.at(self.f1_n, pulled_m)
-        rise_limit_a = self.threshold.rise_at(pulled_m, self.f1_n)
+        rise_limit_a = self.threshold.rise_at(pulled_m)
         rise_a = None
         if in_phase_s >= BLANKING_S:
             self._peak_current = max(self._peak_current, current)

@@ -15,11 +15,11 @@ A touch is also seen as a rise of the current over its own recent course in this
 the current minus a line through the last RISE_WINDOW_S of it): the paper's "increase in current"
 relative to this reach's baseline rather than to the largest current of the calibration's runs,
 which differ from one another by more than a light touch adds. Its threshold is the same kind:
-margin × the largest no-contact rise at that pull, plus RISE_FLOOR_A, taken from the calibration
-runs whose F1⁰ bracket the reach's: the no-contact course depends on F1⁰ (measured: at 3–11 N the
-unloaded arm's current jumps by 0.11 A 5.5–7 cm into the pull, at 11–19 N by 0.004 A there), so a
-threshold from runs at other holding tensions saw a touch in every 5 N reach (issue #13: 40 of 100
-free trials wrapped 3–5 s before the arm touched anything).
+margin × the largest no-contact rise at that pull over every calibration run, plus RISE_FLOOR_A. The
+runs must span the F1⁰ the grasps will use: measured (issue #13), every no-contact reach at 5–15 N
+has one jump of 0.09–0.12 A somewhere 3–6.5 cm into its pull, at a pull that differs from run to
+run, not with F1⁰. Five runs at 11–19 N had theirs elsewhere, and 5 N reaches then "touched" at
+6.5 cm with nothing there (40 of 100 free trials wrapped 3–5 s before the arm touched anything).
 """
 
 from __future__ import annotations
@@ -109,26 +109,17 @@ class Threshold:
     profile_current_a: tuple[tuple[float, ...], ...] = ()
     rise_profile_a: tuple[tuple[float, ...], ...] | tuple[float, ...] = ()
     """Largest no-contact rise (RiseTracker) per PROFILE_BIN_M of pull: one row per calibration run,
-    at the run's F1⁰ in `rise_profile_f1_n`; a single row (a calibration made before the rows) is the
-    largest over all runs, for any F1⁰. Empty: no rise detection (a calibration made before it, or a
+    at the run's F1⁰ in `rise_profile_f1_n` (a single row: a calibration made before the rows kept
+    only the largest over its runs). Empty: no rise detection (a calibration made before it, or a
     threshold given by hand)."""
     rise_profile_f1_n: tuple[float, ...] = ()
 
-    def rise_at(self, reach_m: float, f1_n: float | None = None) -> float | None:
-        """The rise threshold `reach_m` into a pull at F1⁰ = `f1_n`, or None without a rise profile:
-        the largest rise of the runs within RISE_F1_WINDOW_N of f1_n, and of the two whose F1⁰ bracket
-        it (outside the calibrated F1⁰, the nearest run); without f1_n, or with a single row, the
-        largest over every run."""
+    def rise_at(self, reach_m: float) -> float | None:
+        """The rise threshold `reach_m` into the pull (the largest over every run: see the module's
+        docstring), or None without a rise profile."""
         rows = _rows(self.rise_profile_a)
         if not rows:
             return None
-        f1s = self.rise_profile_f1_n
-        if f1_n is not None and len(rows) > 1 and len(f1s) == len(rows):
-            order = sorted(range(len(rows)), key=lambda k: f1s[k])
-            above = next((k for k in order if f1s[k] >= f1_n), order[-1])
-            below = next((k for k in reversed(order) if f1s[k] <= f1_n), order[0])
-            near = {k for k in order if abs(f1s[k] - f1_n) <= RISE_F1_WINDOW_N} | {above, below}
-            rows = [rows[k] for k in sorted(near)]
         grid = PROFILE_BIN_M * np.arange(len(rows[0]))
         largest = max(float(np.interp(reach_m, grid, row)) for row in rows)
         return self.margin * largest + RISE_FLOOR_A
@@ -204,11 +195,6 @@ the reach's 2 cm/s): long enough to average the sensor's noise, short enough to 
 no-contact current's bends."""
 RISE_GAP_S = 0.03
 """The fitted stretch ends this long before now, so that a touch's first samples do not raise it."""
-RISE_F1_WINDOW_N = 5.0
-"""A reach's rise threshold comes from the calibration runs within this of its F1⁰: one run alone is
-one sample of a no-contact course whose rises differ from run to run (measured: the 15 N run alone
-let 62 of 100 reaches see a touch before the arm made one), and runs far from it follow another
-course (the 0.11 A jump at 3–11 N)."""
 RISE_FLOOR_A = 0.01
 """Added to a rise threshold: 5x the current sensor's noise (about 2 mA), about 0.5 N of cable
 tension on the GM6020's 15 mm spool."""
