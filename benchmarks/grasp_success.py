@@ -331,6 +331,14 @@ def _key(job: dict[str, Any]) -> dict[str, Any]:
     return key
 
 
+def default_out(seed: int | None, free: bool) -> Path:
+    """The result file when --out is not given: the protocol's, or one per seed of random trials (so a
+    run of one seed never overwrites another's)."""
+    if seed is None:
+        return RESULT
+    return RESULT.with_name(f"grasp_success_random{'_free' if free else ''}_{seed}.json")
+
+
 def run_jobs(jobs: list[dict[str, Any]], workers: int, partial: Path | None = None) -> list[dict[str, Any]]:
     """Run trials on `workers` processes, printing progress (and appending each trial to `partial`, a
     JSON-lines file, so that a run cut short still has the trials it made)."""
@@ -380,7 +388,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fit", action="store_true", help="sweep F1⁰ at each position and fit c0..c2")
     ap.add_argument("--f1", nargs="+", type=float, default=[6, 8, 10, 12, 14, 16], help="F1⁰ values of --fit")
     ap.add_argument("--margin", type=float, help="calibration margin (default: the mission file's)")
-    ap.add_argument("--out", type=Path, default=RESULT)
+    ap.add_argument(
+        "--out", type=Path, help="result file (default: results/grasp_success.json; with --random: "
+        "results/grasp_success_random[_free]_SEED.json, so one seed's run does not overwrite another's)"
+    )
     ap.add_argument("--fit-out", type=Path, help="with --fit: write the sweep there")
     ap.add_argument(
         "--save-calibration",
@@ -423,12 +434,15 @@ def main(argv: list[str] | None = None) -> int:
     ga, gr = _sibling("graspable_area"), _sibling("grasp_random")
     fixed = not args.free
     draw: dict[str, Any] = {}
+    if args.random is None:
+        args.out = args.out or default_out(None, args.free)
     if args.random is not None:
         if args.random < 1:
             raise SystemExit("--random needs at least 1 trial")
         if args.seed is None:
             args.seed = secrets.randbits(32)
         print(f"seed {args.seed} (rerun with --seed {args.seed})")
+        args.out = args.out or default_out(args.seed, args.free)
         draw = gr.draw_trials(
             sys.modules[__name__], ga, ga.load_map(args.area), args.random, args.seed, fixed
         )
@@ -489,10 +503,11 @@ def main(argv: list[str] | None = None) -> int:
         results = run_jobs(jobs, args.jobs, partial if args.out.parent.is_dir() else None)
     wall = time.perf_counter() - t0
     rate = sum(r["success"] for r in results) / len(results)
+    goal = 0.80 if args.free else 0.95  # issue #13: >= 95 % fixed, >= 80 % free
     print(gr.summary_table(results) if draw else table(results, args.positions))
     print(
         f"success rate {rate:.1%} ({sum(r['success'] for r in results)}/{len(results)}; "
-        "goal ≥ 90 %, paper 94.4 %)"
+        f"goal ≥ {goal:.0%}, paper 94.4 %)"
         f"; {wall:.0f} s wall on a loaded 2-core machine"
     )
     summary = {
@@ -500,7 +515,7 @@ def main(argv: list[str] | None = None) -> int:
         "rate": rate,
         "trials": len(results),
         "successes": sum(r["success"] for r in results),
-        "goal": 0.9,
+        "goal": goal,
         "paper_rate": 0.944,
         "objects": "random" if draw else args.objects,
         "positions": "random" if draw else args.positions,

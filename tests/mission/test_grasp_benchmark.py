@@ -50,6 +50,14 @@ def test_an_intermediate_size_is_graspable_only_where_both_mapped_sizes_around_i
     assert set(ga.area_points(area, 0.02)) == set(ga.area_points(area, 0.025))  # below the map: the smallest
 
 
+def test_each_seed_of_random_trials_has_its_own_result_file(bench) -> None:
+    gs = bench[0]
+    files = {gs.default_out(seed, free) for seed, free in ((None, False), (7, False), (7, True), (8, True))}
+    assert len(files) == 4
+    assert gs.default_out(7, True).name == "grasp_success_random_free_7.json"
+    assert gs.default_out(None, False).name == "grasp_success.json"
+
+
 def test_positions_outside_the_area_are_refused_before_the_run(bench) -> None:
     gs, ga, gr, area = bench
     objects = [("cylinder:0.05", gs.object_spec("cylinder:0.05", True))]
