@@ -234,6 +234,27 @@ def test_phases_happen_in_order_with_the_right_cable_modes(grasp_run) -> None:
     assert {(c["mode"], c["setpoint"]) for c in sent_in("holding", reach)} == {("force", 30.0)}
 
 
+def test_a_wrap_speed_wraps_with_the_reaching_cable_pulled_at_that_speed(calibrated) -> None:
+    """`wrap_speed_m_s` swaps the paper's wrap (reaching cable held at its contact tension) for a pull at
+    that speed; every other phase keeps its commands."""
+    step = {k: v for k, v in GRASP.items() if k != "contact_current_a"}
+    result, fleet = run(
+        [{**step, "wrap_speed_m_s": 0.01, "target": {"object": "cup"}}],
+        [cup()],
+        store=calibrated[1],
+        fleet_cls=LoggingFleet,
+    )
+    rec = result.records("octopus_grasp")[0]
+    times = phase_times(rec.measured)
+    assert "wrapping" in times, rec.message
+    start = rec.started_s + times["wrapping"]
+    later = [t for t in times.values() if t > times["wrapping"]]
+    end = rec.started_s + min(later) if later else math.inf
+    wrap_reach = {(c["mode"], c["setpoint"]) for t, c in fleet.sent if start - 1e-9 <= t < end - 1e-9
+                  and c["cable"] == 1}
+    assert wrap_reach == {("speed", -0.01)}
+
+
 def test_f1_follows_the_rule_and_the_holding_cable_holds_it() -> None:
     c0, c1, c2 = 12.0, 10.0, 4.0
     p, alpha = 0.3, 0.35
