@@ -7,8 +7,8 @@
 # use the device's calibration store instead (calibration/planar_arm.json, written by
 # missions/calibrate_contact.yaml): a threshold per pull and F1⁰, more sensitive and safer.
 # Over the arm's whole graspable area, F1⁰ is better read from its Figure 3C map than from the
-# linear rule (near the base only ~5 N grasps, in the middle band 15 N): store the map in the
-# calibration with `python benchmarks/graspable_area.py --save-calibration calibration --no-run`
+# linear rule (15 N grasps most of the map; 5 and 10 N add a few points, mostly at its far edge):
+# store the map in the calibration with `python benchmarks/graspable_area.py --save-calibration calibration --no-run`
 # and give the step the object's size (`object_size_m`, as a camera estimates it).
 name: octopus_grasp
 description: planar_arm reaches, wraps and grasps a 50 mm cylinder (held in place, as handed by a person)
