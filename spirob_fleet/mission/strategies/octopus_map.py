@@ -1,12 +1,15 @@
 """The F1⁰ rule read from the graspable-area map (Figure 3C), where the paper's linear rule cannot fit.
 
 `benchmarks/graspable_area.py` tries F1⁰ = 5, 10 and 15 N at every point of a grid over the planar
-arm's workspace, for 25, 50 and 100 mm cylinders, and records which F1⁰ grasped. In this model the
-grasping F1⁰ is not monotone in p, so no F1⁰ = −c1·p + c2·α + c0 covers the map (measured on the map
-of commit d8a84a2, the arm resting on its table): close to the base (x below ~0.19 m; ~0.15 m for the
-100 mm cylinder) only 5 N grasps, 15 N sends the arm past the object (the map's 60 such points of
-175); from there to x ≈ 0.36 m, 15 N grasps (5 N misses at most of those points); at the far edge
-(x ≥ 0.39 m) 5 or 10 N again. The constant 15 N of the linear fit misses the whole near band.
+arm's workspace, for 25, 50 and 100 mm cylinders, and records which F1⁰ grasped. On the map of
+commit ec3ff19 (the arm resting on its table, the contact's rise threshold calibrated over 5–15 N)
+15 N grasps 110 of the 116 grasped points; the other 6 grasp only at 5 or 10 N, 5 of them at the far
+edge (p ≥ 0.36 m), where at 15 N the object slips out of the wrap (the reaching cable ends as curled as
+an empty grasp). So a constant or linear F1⁰ covers
+most of the map, and the map's own vote covers the rest. (The map of d8a84a2 had a near-base band
+where only 5 N grasped; each of those grasps followed a false touch in thin air, a current jump every
+no-contact reach shows at 3–6.5 cm of pull, which the calibration of then left out of its rise
+threshold.)
 
 `MapRule` gives, for an object of a given size at (p, α), the F1⁰ the mapped points around it
 vote for: at every point of the nearest mapped size (in log size), each F1⁰ tried there scores
