@@ -55,10 +55,10 @@ body, which the sim lumps into one tendon friction). Same signs as the paper's (
 SIM_MAP_COEFFS = (15.0, 0.0, 0.0)
 """(c0, c1, c2) used when neither the step nor the device's calibration gives coefficients: the
 coverage fit (`fit_coefficients_to_sweep`) of the Figure 3C map (benchmarks/graspable_area.py:
-5 cm grid, 25/50/100 mm cylinders, F1⁰ = 5/10/15 N at each point). F1⁰ = 15 N lies in the grasping
-range of all 20 graspable points; SIM_FIG3_COEFFS give 12–13.5 N at the upper-left ones (α 27–45°,
-p 0.18–0.22 m), where only 15 N grasped, and random trials there missed ("no contact"). A linear
-rule cannot rise there and stay in range elsewhere with c1, c2 ≠ 0 by much: in this model the reach
+5 cm grid, 25/50/100 mm cylinders, F1⁰ = 5/10/15 N at each point). In the map re-measured on
+ec3ff19, 15 N grasps at 110 of its 116 graspable points; the other 6 grasp only at 5 or 10 N, 5 of
+them on the far edge (p ≥ 0.36 m), where at 15 N the object slips out of the wrap (octopus_map.py).
+A linear rule cannot fall there and stay in range elsewhere with c1, c2 ≠ 0 by much: in this model the reach
 hardly depends on F1⁰ (the envelope's reaches at 2–24 N coincide), which mostly sets how hard the
 curled arm presses once it touches, and so whether the current sees the touch."""
 
