@@ -4,7 +4,7 @@
 arm's workspace, for 25, 50 and 100 mm cylinders, and records which F1⁰ grasped. On the map of
 commit ec3ff19 (the arm resting on its table, the contact's rise threshold calibrated over 5–15 N)
 15 N grasps 110 of the 116 grasped points; the other 6 grasp only at 5 or 10 N, 5 of them at the far
-edge (p ≥ 0.36 m), where at 15 N the object slips out of the wrap (the reaching cable ends as curled as
+edge (p ≥ 0.35 m), where at 15 N the object slips out of the wrap (the reaching cable ends as curled as
 an empty grasp). So a constant or linear F1⁰ covers
 most of the map, and the map's own vote covers the rest. (The map of d8a84a2 had a near-base band
 where only 5 N grasped; each of those grasps followed a false touch in thin air, a current jump every

@@ -57,7 +57,7 @@ SIM_MAP_COEFFS = (15.0, 0.0, 0.0)
 coverage fit (`fit_coefficients_to_sweep`) of the Figure 3C map (benchmarks/graspable_area.py:
 5 cm grid, 25/50/100 mm cylinders, F1⁰ = 5/10/15 N at each point). In the map re-measured on
 ec3ff19, 15 N grasps at 110 of its 116 graspable points; the other 6 grasp only at 5 or 10 N, 5 of
-them on the far edge (p ≥ 0.36 m), where at 15 N the object slips out of the wrap (octopus_map.py).
+them on the far edge (p ≥ 0.35 m), where at 15 N the object slips out of the wrap (octopus_map.py).
 A linear rule cannot fall there and stay in range elsewhere with c1, c2 ≠ 0 by much: in this model the reach
 hardly depends on F1⁰ (the envelope's reaches at 2–24 N coincide), which mostly sets how hard the
 curled arm presses once it touches, and so whether the current sees the touch."""
