@@ -84,6 +84,11 @@ class LinkLostError(DroneError):
     """The vehicle's heartbeat stopped while a call waited on it."""
 
 
+class AgentSilent(DroneError):
+    """The drone's agent stopped publishing its state while a call waited on it (the agent or the
+    fleet is down): nothing more can be learnt of the vehicle through the fleet."""
+
+
 class LinkSetupError(DroneError):
     """The MAVLink connection could not be opened (bad URL, port in use, serial device missing)."""
 

@@ -43,6 +43,7 @@ ERRORS: dict[str, type[derr.DroneError]] = {
         derr.UnknownMode,
         derr.Cancelled,
         derr.LinkLostError,
+        derr.AgentSilent,
         derr.LinkSetupError,
         derr.InvalidArgument,
     )
@@ -99,6 +100,7 @@ class RemoteDrone:
         self._state = VehicleState()
         self._action: dict[str, Any] | None = None
         self._received = 0
+        self._last_state_mono = time.monotonic()
         self._lost_cbs: list[Callable[[LinkLost], None]] = []
         self._regained_cbs: list[Callable[[VehicleState], None]] = []
         self._sub = session.declare_subscriber(self.keys.state(name), self._on_state)
@@ -129,6 +131,7 @@ class RemoteDrone:
             self._state = state
             self._action = data.get("action")
             self._received += 1
+            self._last_state_mono = time.monotonic()
             self._cond.notify_all()
 
     def _on_event(self, event: dict[str, Any]) -> None:
@@ -174,9 +177,14 @@ class RemoteDrone:
             return self._state
 
     def wait_for(
-        self, predicate: Callable[[VehicleState], bool], timeout_s: float, raise_on_link_loss: bool = True
+        self,
+        predicate: Callable[[VehicleState], bool],
+        timeout_s: float,
+        raise_on_link_loss: bool = True,
+        max_silence_s: float | None = None,
     ) -> VehicleState | None:
-        """The first state satisfying `predicate`, or None after timeout_s (LinkLostError on link loss)."""
+        """The first state satisfying `predicate`, or None after timeout_s (LinkLostError on link loss;
+        AgentSilent when `max_silence_s` is given and no state came from the agent for that long)."""
         deadline = time.monotonic() + timeout_s
         with self._cond:
             while True:
@@ -186,6 +194,13 @@ class RemoteDrone:
                 if s.link_lost and raise_on_link_loss:
                     raise derr.LinkLostError(
                         "vehicle heartbeat lost (the drone agent says)", call="wait_for()"
+                    )
+                silent_s = time.monotonic() - self._last_state_mono
+                if max_silence_s is not None and silent_s > max_silence_s:
+                    raise derr.AgentSilent(
+                        f"no state from the drone agent {self.name!r} for {silent_s:.1f} s",
+                        call="wait_for()",
+                        hint="is its agent (`spirob-fleet up`) still running?",
                     )
                 left = deadline - time.monotonic()
                 if left <= 0:

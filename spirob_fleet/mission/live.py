@@ -31,6 +31,10 @@ RTL_AFTER_FAILURE_S = 240.0
 """A mission that did not succeed and whose `on_abort` / `on_failure` lands its drones or sends them
 home waits this long for them to disarm."""
 
+AGENT_SILENCE_S = 5.0
+"""...but not for a drone whose agent has published nothing for this long (its agent or the fleet
+is down: no landing could be seen; the agent publishes its state at 20 Hz)."""
+
 
 def drone_files(devices_dir: Path, names: list[str]) -> dict[str, Path]:
     """The device files of the drones among `names` in a devices folder."""
@@ -164,7 +168,8 @@ def _wait_landed(links: dict[str, Any]) -> None:
     finds them on the ground (a drone left hovering refuses the next take-off)."""
     for name, link in links.items():
         try:
-            if link.wait_for(lambda s: not s.armed, RTL_AFTER_FAILURE_S) is None:
+            if link.wait_for(lambda s: not s.armed, RTL_AFTER_FAILURE_S,
+                             max_silence_s=AGENT_SILENCE_S) is None:
                 print(f"warning: {name} still armed {RTL_AFTER_FAILURE_S:g} s after the mission",
                       file=sys.stderr)
         except SpirobError as exc:

@@ -124,3 +124,21 @@ def test_a_lost_link_is_told_to_the_mission_by_the_agent(drone_fleet) -> None:
         os.kill(fleet.sim.proc.pid, signal.SIGCONT)
     wait_for(lambda: bool(regained), "the link_regained event", 15.0)
     assert not fleet.drone.wait_for(lambda s: not s.link_lost, 5.0, raise_on_link_loss=False).link_lost
+
+
+def test_waiting_on_a_drone_whose_agent_stopped_ends_as_agent_silent(drone_fleet, capsys) -> None:
+    """A mission that failed waits for its drone to land, but not for one whose agent is gone: the
+    wait ends on the agent's silence (AgentSilent), and the mission's wait warns instead of
+    sitting out RTL_AFTER_FAILURE_S."""
+    from spirob_fleet.drone.errors import AgentSilent
+    from spirob_fleet.mission.live import _wait_landed
+
+    fleet = drone_fleet()
+    _take_off(fleet.drone)
+    # while the agent publishes, a silence limit does not end the wait early
+    assert fleet.drone.wait_for(lambda s: False, 2.0, max_silence_s=1.0) is None
+    fleet.agent.close()  # the vehicle flies on, armed; nobody tells the mission
+    with pytest.raises(AgentSilent, match="no state from the drone agent 'drone'"):
+        fleet.drone.wait_for(lambda s: not s.armed, 60.0, max_silence_s=1.0)
+    _wait_landed({"drone": fleet.drone})
+    assert "no state from the drone agent 'drone'" in capsys.readouterr().err
