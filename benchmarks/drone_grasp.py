@@ -22,7 +22,8 @@ TIPPED_DEG). A trial succeeds when every stage does.
     .venv/bin/python benchmarks/drone_grasp.py --seed 7 --trials 12 --out a.json  # … and 0-11 alongside
     .venv/bin/python benchmarks/drone_grasp.py --merge a.json b.json              # one result of both
 
-Prints each trial and the rate; writes benchmarks/results/drone_grasp.json with the versions.
+Prints each trial and the rate; writes benchmarks/results/drone_grasp_SEED.json (one per seed; --out
+names another) with the versions.
 """
 
 from __future__ import annotations
@@ -49,6 +50,14 @@ from spirob_fleet.provenance import write_result  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 MISSION = ROOT / "missions" / "drone_hover_grasp.yaml"
 RESULT = ROOT / "benchmarks" / "results" / "drone_grasp.json"
+"""Where --merge writes by default; a run writes default_out(seed, first), one file per seed."""
+
+
+def default_out(seed: int, first: int = 0) -> Path:
+    """A run's result file when --out is not given: one per seed (and per part), so that a second
+    run does not overwrite the first one's trials."""
+    part = f"_from{first}" if first else ""
+    return RESULT.with_name(f"drone_grasp_{seed}{part}.json")
 ARM = "drone_arm"
 HANDLE_NORTH_M = 3.14
 """The barrel's position in the mission's scene (north of the take-off point)."""
@@ -250,22 +259,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--first", type=int, default=0,
                         help="run the seed's trials from this one on (the rest of a run split across "
                              "processes or hosts: each trial is drawn from the seed, not from the order)")
-    parser.add_argument("--out", type=Path, default=RESULT)
+    parser.add_argument("--out", type=Path, default=None,
+                        help="default: benchmarks/results/drone_grasp_SEED[_fromFIRST].json "
+                             "(--merge: drone_grasp.json)")
     parser.add_argument("--merge", nargs="+", type=Path, metavar="PART",
                         help="write the result files of one seed's parts as one (to --out), and exit")
     args = parser.parse_args(argv)
     if args.merge:
-        return merge(args.merge, args.out)
+        return merge(args.merge, args.out or RESULT)
     if not 0 <= args.first < args.trials:
         parser.error(f"--first must be in 0…{args.trials - 1} (--trials is {args.trials})")
     seed = secrets.randbits(32) if args.seed is None else args.seed
-    print(f"seed {seed}, trials {args.first}–{args.trials - 1}, {args.workers} worker(s)", flush=True)
+    out = args.out or default_out(seed, args.first)
+    print(f"seed {seed}, trials {args.first}–{args.trials - 1}, {args.workers} worker(s) → {out}",
+          flush=True)
     jobs = draw_trials(seed, args.trials)[args.first:]
     results: list[dict[str, Any]] = []
     with ProcessPoolExecutor(args.workers, initializer=os.nice, initargs=(10,)) as pool:
         for r in pool.map(trial, jobs):
             results.append(r)
-            _write(args.out, seed, args.trials, results)  # a run cut short keeps the trials it finished
+            _write(out, seed, args.trials, results)  # a run cut short keeps the trials it finished
             print(f"  trial {r['trial']:2d}: south {r['south_m']:.3f} m across {r['across_m']:+.3f} m gust "
                   f"{r['gust_m_s']:.2f} m/s yaw {r['barrel_yaw_deg']:+5.1f}° → {r['stage']:7s} "
                   f"({r['attempts']} whips, rise {r.get('climb_rise_m')}, {r['cpu_s']} CPU-s)", flush=True)
@@ -275,8 +288,8 @@ def main(argv: list[str] | None = None) -> int:
     stages = {stage: sum(r["stage"] == stage for r in results) for stage in STAGES}
     print(f"grasp held (the cables' verdict): {held}/{len(results)}; ended at {stages}")
     print(f"rate {ok}/{len(results)} = {100 * rate:.0f} % (seed {seed})")
-    _write(args.out, seed, args.trials, results)
-    print(f"wrote {args.out}")
+    _write(out, seed, args.trials, results)
+    print(f"wrote {out}")
     return 0
 
 

@@ -61,3 +61,12 @@ def test_first_outside_the_runs_trials_is_refused_with_the_range(bench, capsys) 
         bench.main(["--trials", "10", "--first", "10", "--seed", "1"])
     assert exc.value.code == 2
     assert "--first must be in 0…9" in capsys.readouterr().err
+
+
+def test_each_seed_and_part_of_a_run_has_its_own_result_file(bench) -> None:
+    """Without --out, a second run (another seed, or another part of one) does not overwrite the
+    first one's trials; --merge still writes the one drone_grasp.json."""
+    assert bench.default_out(7) != bench.default_out(8)
+    assert bench.default_out(7) != bench.default_out(7, first=25)
+    assert bench.default_out(7).name == "drone_grasp_7.json"
+    assert bench.default_out(7).parent == bench.RESULT.parent
