@@ -14,6 +14,8 @@
 # put-down, 46/50 on fresh seed 3843237551 (mujoco 4.1.0) and 41/50 on fresh seed 3746513909 (4.0.1);
 # with set_down, 43/50 on fresh seed 1872153528 (4.1.0); with its 5 cm back-off and 12 whips (code
 # 1141b3d, before the 1 m knock limit), 45/50 on fresh seed 2185209092 and 45/50 on fresh seed 989200154 (4.1.0); successes took 1-10 whips.
+# On 609274f (set_down bounded by its readings, check_placed): 46/50 on fresh seed 1643874125 and 46/50 on
+# fresh seed 2117003545 (4.1.0), all 8 failures in the grasp (7 with 12 empty whips, 1 knocked over).
 # Live (`spirob-fleet up --only devices/drone.yaml devices/drone_arm.yaml`, then this mission): 10/10 in
 # a row with the fixed put-down (92-486 s a run); with set_down bounded by its readings and check_placed
 # (149dbe2), the 9 runs that finished all succeeded (286-1019 s a run: the arm's simulation, 0.73-0.8x
