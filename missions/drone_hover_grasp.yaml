@@ -21,7 +21,7 @@
 # (149dbe2), the 9 runs that finished all succeeded (286-1019 s a run: the arm's simulation, 0.73-0.8x
 # real time holding the barrel, sends set_down its readings 42-212 s late, and it waits); on 4377db2,
 # 9/10 in a row (1-12 whips, 76-307 s a run; the one failure: its first whip knocked the barrel over;
-# benchmarks/results/drone_live_series.json); the demo (`./scripts/demo`, e09e8fc): 5 of 5 runs
+# benchmarks/results/drone_live_series.json); the demo on 609274f: 5 of 5 (1-7 whips, 95-705 s); the demo (`./scripts/demo`, e09e8fc): 5 of 5 runs
 # (1-4 whips, 121-1017 s; in the 4-whip run the arm's simulation, at ~0.5x real time, was 442 s behind
 # the drone at the set-down, under the agent's 600 s lag cap). Steps that act on or judge the arm's
 # physics wait for a lagging simulation to reach the drone's time (spirob_fleet/mission/device_sync.py).
