@@ -55,49 +55,15 @@ def test_the_calibration_form_round_trips_and_a_broken_one_is_a_typed_error() ->
         MapRule.from_calibration({"points": [[0.05, 0.2, 0.1, []]]})
 
 
-def test_on_the_committed_map_the_rule_is_not_monotone_in_p_as_no_linear_rule_can_follow() -> None:
-    """The reason for the map rule: 5 N near the base, 15 N in the middle band, 5 N again at the far edge."""
+def test_on_the_committed_map_the_rule_falls_at_the_far_edge_where_15_n_lets_the_object_slip() -> None:
+    """The reason for the map rule on the map re-measured on ec3ff19: 15 N in the middle and near the
+    base (the old map's near-base 5 N band came from false touches and is gone), less at the far
+    edge, where at 15 N the object slips out of the wrap: 5 N for 25 mm, 10 N for 50 and 100 mm."""
     area = json.loads(AREA.read_text())
     rule = MapRule.from_area_points(area["points"], "committed map")
     near, middle = rule.f1_n(0.16, math.radians(30), 0.05), rule.f1_n(0.29, math.radians(15), 0.05)
-    far = rule.f1_n(0.405, math.radians(6), 0.025)
-    assert (near, middle, far) == (5.0, 15.0, 5.0)
-
-
-NEAR_BASE = ((0.16, 30.0), (0.18, 40.0), (0.15, 45.0))
-"""(p m, α deg) in the committed map's near band, where only 5 N grasped a 50 mm cylinder."""
-
-
-@pytest.fixture(scope="module")
-def near_base_runs(tmp_path_factory) -> dict[str, list]:
-    """A calibrated arm with the committed map in its calibration: each NEAR_BASE grasp with the map's
-    F1⁰ rule, and with the linear rule's constant 15 N (the step's own c0..c2)."""
-    from spirob_fleet.mission.calibration import CalibrationStore
-    from spirob_fleet.mission.strategies.octopus_map import CALIBRATION_KEY
-    from tests.mission.test_octopus import CALIBRATE, GRASP, cup, run
-
-    store = CalibrationStore(tmp_path_factory.mktemp("calibration"))
-    assert run([CALIBRATE], store=store)[0].outcome == "success"
-    area = json.loads(AREA.read_text())
-    rule = MapRule.from_area_points(area["points"], "map")
-    store.update("planar_arm", {CALIBRATION_KEY: rule.to_calibration()})
-    step = {k: v for k, v in GRASP.items() if k != "contact_current_a"}
-    out: dict[str, list] = {"map": [], "linear": []}
-    for p, a in NEAR_BASE:
-        obj = {**cup(), "position_m": [p * math.cos(math.radians(a)), p * math.sin(math.radians(a)), 0.05]}
-        for rule, extra in (("map", {"object_size_m": 0.05}), ("linear", {"c0": 15.0, "c1": 0.0, "c2": 0.0})):
-            result, _ = run([{**step, **extra, "target": {"object": "cup"}}], [obj], store=store)
-            out[rule].append(result)
-    return out
-
-
-def test_near_the_base_the_map_rule_grasps_where_the_linear_rules_15_n_reaches_past(near_base_runs) -> None:
-    """A rate over three positions (each grasp is one contact history), not one trajectory."""
-    by_map, by_line = near_base_runs["map"], near_base_runs["linear"]
-    for result in by_map:
-        m = result.records("octopus_grasp")[0].measured
-        assert m["f1_rule"].startswith("map") and m["f1_n"] == 5.0
-    assert sum(r.outcome == "success" for r in by_map) >= 2, [r.reason for r in by_map]
-    assert sum(r.outcome == "success" for r in by_line) <= 1, [r.reason for r in by_line]
-    for result in by_line:
-        assert result.records("octopus_grasp")[0].measured["f1_rule"] == "linear (step)"
+    far_small = rule.f1_n(0.405, math.radians(6), 0.025)
+    far_middle = rule.f1_n(0.3925, math.radians(9.16), 0.05)
+    far_large = rule.f1_n(0.3558, math.radians(18.43), 0.1)
+    assert (near, middle) == (15.0, 15.0)
+    assert (far_small, far_middle, far_large) == (5.0, 10.0, 10.0)
