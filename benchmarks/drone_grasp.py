@@ -52,12 +52,6 @@ MISSION = ROOT / "missions" / "drone_hover_grasp.yaml"
 RESULT = ROOT / "benchmarks" / "results" / "drone_grasp.json"
 """Where --merge writes by default; a run writes default_out(seed, first), one file per seed."""
 
-
-def default_out(seed: int, first: int = 0) -> Path:
-    """A run's result file when --out is not given: one per seed (and per part), so that a second
-    run does not overwrite the first one's trials."""
-    part = f"_from{first}" if first else ""
-    return RESULT.with_name(f"drone_grasp_{seed}{part}.json")
 ARM = "drone_arm"
 HANDLE_NORTH_M = 3.14
 """The barrel's position in the mission's scene (north of the take-off point)."""
@@ -68,6 +62,13 @@ TIPPED_DEG = 20.0
 """After the release the barrel stands: its axis within this of vertical (on its side it is at 90°)."""
 CARRY_SPEED_M_S = 0.3
 """Climb, put-down and climb-away speed with the barrel in the arm."""
+
+
+def default_out(seed: int, first: int = 0) -> Path:
+    """A run's result file when --out is not given: one per seed (and per part), so that a second
+    run does not overwrite the first one's trials."""
+    part = f"_from{first}" if first else ""
+    return RESULT.with_name(f"drone_grasp_{seed}{part}.json")
 
 
 def draw_trials(seed: int, n: int) -> list[dict[str, Any]]:

@@ -434,15 +434,12 @@ def main(argv: list[str] | None = None) -> int:
     ga, gr = _sibling("graspable_area"), _sibling("grasp_random")
     fixed = not args.free
     draw: dict[str, Any] = {}
-    if args.random is None:
-        args.out = args.out or default_out(None, args.free)
     if args.random is not None:
         if args.random < 1:
             raise SystemExit("--random needs at least 1 trial")
         if args.seed is None:
             args.seed = secrets.randbits(32)
         print(f"seed {args.seed} (rerun with --seed {args.seed})")
-        args.out = args.out or default_out(args.seed, args.free)
         draw = gr.draw_trials(
             sys.modules[__name__], ga, ga.load_map(args.area), args.random, args.seed, fixed
         )
@@ -458,6 +455,7 @@ def main(argv: list[str] | None = None) -> int:
                 + "\n  ".join(bad)
                 + ("\n(--outside-ok runs those outside the mapped area anyway)" if area is not None else "")
             )
+    args.out = args.out or default_out(args.seed if args.random is not None else None, args.free)
     with tempfile.TemporaryDirectory(prefix="grasp_cal_") as store:
         # the map goes in first: the calibration's runs cover the F1⁰ the map can choose
         f1_rule = "linear: --coeffs" if args.coeffs else "linear: the device's c0..c2"

@@ -43,7 +43,6 @@ ERRORS: dict[str, type[derr.DroneError]] = {
         derr.UnknownMode,
         derr.Cancelled,
         derr.LinkLostError,
-        derr.AgentSilent,
         derr.LinkSetupError,
         derr.InvalidArgument,
     )
