@@ -65,6 +65,11 @@ ARM_PITCH_M = 0.042
 """Arc length per arm on the mount's circle: the 30 mm base and a 12 mm gap."""
 MIN_RADIUS_M = 0.03
 
+OPEN_DEPTH_M = 0.06
+"""How far the open gripper's arms reach below the flange during the descent: 50-59 mm in traces of
+the pot (seed 2018342793, 853d7d4), box and bottle (same seed, 563f876): array_pick_trace.py's lowest arm
+point against the mount through the descent."""
+CLEARANCE_M = 0.005
 TREE = {"kind": "tree", "z": 0.0, "grasp_height_m": 0.21}
 OBJECTS: dict[str, dict[str, Any]] = {
     "tree8": {**TREE, "branches": 8},
@@ -74,28 +79,39 @@ OBJECTS: dict[str, dict[str, Any]] = {
     "tennis_ball": {"kind": "sphere", "diameter_m": 0.065, "mass_kg": 0.058, "z": 0.0325,
                     "grasp_height_m": 0.12},
     "pot": {"kind": "pot", "diameter_m": 0.16, "height_m": 0.12, "mass_kg": 0.05, "z": 0.0,
-            "grasp_height_m": 0.14},
+            "grasp_height_m": round(0.12 + OPEN_DEPTH_M + CLEARANCE_M, 3)},
     "plush": {"kind": "egg", "diameter_m": 0.07, "length_m": 0.09, "mass_kg": 0.04, "z": 0.045,
               "grasp_height_m": 0.13},
     "box": {"kind": "box", "size_m": [0.05, 0.05, 0.05], "z": 0.025, "grasp_height_m": 0.11},
-    "bottle": {"kind": "cylinder", "diameter_m": 0.04, "height_m": 0.15, "z": 0.075, "grasp_height_m": 0.12},
+    "bottle": {"kind": "cylinder", "diameter_m": 0.04, "height_m": 0.15, "z": 0.075, "grasp_height_m": 0.085},
     "small_ball": {"kind": "sphere", "diameter_m": 0.04, "z": 0.02, "grasp_height_m": 0.11},
 }
 """Ten objects like the paper's Table S2: trees of 2/4/8/16 branches (the TreeSpec defaults: 20 cm
 trunk, 7 cm branches at 45°, ~27 g), a tennis ball, a pot wider than the gripper, a plush toy (a soft
-egg shape, 40 g), box, bottle, small ball. Known: the open arms reach 17 mm below the flange, so at
-the pot's grasp height (20 mm over its rim) they press on the rim (250-450 N of contact through the
-descent and curl; array_pick_trace.py, seed 2018342793), and the lift's first ~40 mm only unloads them:
-the pot then rose 98 of 150 mm. Left as it is: a grasp height chosen from that one trial would be tuned
-on it."""
+egg shape, 40 g), box, bottle, small ball. Their grasp heights follow what the curled arms can hold
+(the curled bundle reaches ~9.5 cm below the flange; array_pick_trace.py):
+- taller than that bundle and narrower than the arms' circle (its inner edge 25 mm from the axis with
+  six arms): into the circle, the flange 1 cm over the top, the arms curling along the side — the trees
+  (trunk 20 cm) and the bottle (150 mm; at 4.5 cm over its top the arms curled over its top and lost it);
+- shorter: the flange 8.5-9 cm over the top, so the arms unroll down past it and curl in under it;
+- wider than the open gripper (the pot): the open arms (OPEN_DEPTH_M below the flange) clear the rim by
+  CLEARANCE_M. At 20 mm over the rim they were pressed onto it with 250-450 N through the descent and
+  curl (array_pick_trace.py, seed 2018342793) and the pot rose 98-118 of 150 mm.
+The pot's and the bottle's heights were changed after dev trials (seed 7: 3/3 each); with fewer arms
+(3-5, a 30-33 mm circle) the bottle no longer fits inside the circle (not run)."""
 
 PICK = {
     "type": "array_pick", "gripper": "array_gripper", "mount": "rigid_arm",
     "approach_height_m": 0.45, "lift_height_m": 0.45,
-    "curl_tension_n": 30.0, "release_tension_n": 20.0, "mount_speed_m_s": 0.25, "settle_s": 0.5,
+    "curl_tension_n": 60.0, "release_tension_n": 20.0, "mount_speed_m_s": 0.25, "settle_s": 0.5,
     "curl_time_s": 4.0, "lift_speed_m_s": 0.05, "timeout_s": 40.0, "on_failure": "skip",
 }
-"""The pick step of missions/array_pick_cycles.yaml (grasp_height_m per object, from OBJECTS)."""
+"""The pick step of missions/array_pick_cycles.yaml (grasp_height_m per object, from OBJECTS). The grasping
+motor pulls with up to 60 N, the paper's figure for its 6-arm gripper (Figure 6E: "actuated by a maximum
+force of 60 N"; the M2006's 1 N·m on its 12 mm spool would give 83 N). At 30 N the box and the bottle were
+held in none of 10 dev trials (seeds 1, 7 and 2018342793, at several heights); at 60 N and the heights
+here, the box in 2 of 3 and the bottle in 3 of 3 (seed 7): the arms' squeeze on an object without an
+undercut grows with the pull."""
 
 
 def circle_radius_m(arms: int) -> float:

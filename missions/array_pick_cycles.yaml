@@ -10,7 +10,10 @@
 #   spirob-fleet mission run missions/array_pick_cycles.yaml --local
 #
 # Heights are the mount's flange above the object's position (a tree's or pot's base, a ball's
-# centre): just above a tree's or the pot's top, 88 mm above the ball's top. A `repeat` substitutes
+# centre): 1 cm over a tree's trunk (taller than the arms' curled bundle, ~9.5 cm: they curl along it),
+# 88 mm above the ball's top (the arms unroll past it and curl in under it), and 65 mm over the pot's rim
+# (the open arms reach 50-59 mm below the flange: lower, the descent presses them onto the rim with
+# 250-450 N; benchmarks/array_pick.py's OBJECTS says how each height was found). A `repeat` substitutes
 # `${item}` into strings only, so objects with their own grasp height get their own repeat.
 # benchmarks/array_pick.py places and removes a fresh, jittered object for every trial.
 # The cycle's tuning is in the step: open_tension_n, curl_pull_m, curl_ramp_s, curl_time_s, hold_grasp
@@ -45,7 +48,7 @@ steps:
         approach_height_m: 0.45 m
         grasp_height_m: 0.21 m
         lift_height_m: 0.45 m
-        curl_tension_n: 30 N
+        curl_tension_n: 60 N  # the paper's 6-arm gripper: "actuated by a maximum force of 60 N" (Figure 6E)
         curl_time_s: 4 s      # the coils' time to form round the object before the lift
         lift_speed_m_s: 0.05 m/s
         release_tension_n: 20 N
@@ -66,7 +69,7 @@ steps:
     var: item
     times_each: 1
     steps:
-      - {<<: *pick, grasp_height_m: 0.14 m}
+      - {<<: *pick, grasp_height_m: 0.185 m}
   - type: move_mount
     name: home
     device: rigid_arm
