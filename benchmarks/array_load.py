@@ -7,8 +7,8 @@ TreeSpec defaults: 20 cm trunk, 7 cm branches at 45°; the second 8-branch tree,
 does not give, has 9 cm branches at 25°, our choice) stands jittered (±JITTER_M, a random turn) at the
 pick spot; the gripper runs the pick cycle's motions (benchmarks/array_hold_probe.py,
 open_descend_curl: open, descend to array_pick's grasp height, curl with the grasping cable capped at
-the pick's 30 N, then held at that tension), lifts LIFT_M, and then a downward force on the tree's
-centre of mass, like the sensor's pull, grows at PULL_RATE_N_S until the tree has left its place in
+the pick's curl_tension_n, 60 N, then held at that tension), lifts LIFT_M, and then a downward force on
+the tree's centre of mass, like the sensor's pull, grows at PULL_RATE_N_S until the tree has left its place in
 the gripper by PULLED_OUT_M: the force then (the tree's weight not included) is the trial's load
 capacity. A tree that does not come up with the lift has capacity 0.
 

@@ -12,8 +12,10 @@ removes it. Trees stand on their base disc.
 The arms' circle grows with their number as in the paper ("a circle of larger diameter is needed to
 distribute the arms"): radius = max(MIN_RADIUS_M, arms × ARM_PITCH_M / 2π), 40 mm for six. Each
 object has its own grasp height (the mount's flange above the object's pose origin; a perception
-source would give the object's height): just above a tree's or pot's top, the curls forming round
-its crown or rim; for a ball the flange 88 mm above its top so that the arms' curls form round it.
+source would give the object's height and width): 1 cm over a tall object's top (a tree's trunk, the
+bottle), the arms curling along it; 8.5-9 cm over a short one's (a ball), the arms unrolling past it and
+curling in under it; over a pot wider than the gripper, high enough that the open arms clear its rim
+(OBJECTS says how each was found).
 
 The pick is the strict one of the `array_pick` step: the object rises 90 % of the mount's lift,
 stays in the gripper through a 0.3 m sideways carry and a 2 s hover, and drops when released; each
