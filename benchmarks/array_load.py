@@ -7,7 +7,7 @@ TreeSpec defaults: 20 cm trunk, 7 cm branches at 45°; the second 8-branch tree,
 does not give, has 9 cm branches at 25°, our choice) stands jittered (±JITTER_M, a random turn) at the
 pick spot; the gripper runs the pick cycle's motions (benchmarks/array_hold_probe.py,
 open_descend_curl: open, descend to array_pick's grasp height, curl with the grasping cable capped at
-the pick's curl_tension_n, 60 N, then held at that tension), lifts LIFT_M, and then a downward force on
+the pick's tension for trees, 30 N, then held at it), lifts LIFT_M, and then a downward force on
 the tree's centre of mass, like the sensor's pull, grows at PULL_RATE_N_S until the tree has left its place in
 the gripper by PULLED_OUT_M: the force then (the tree's weight not included) is the trial's load
 capacity. A tree that does not come up with the lift has capacity 0.
@@ -58,6 +58,7 @@ TREES: dict[str, dict[str, Any]] = {
 }
 TRUNK_TOP_M = 0.2
 GRASP_HEIGHT_M = array_pick.OBJECTS["tree8"]["grasp_height_m"]
+CURL_TENSION_N = array_pick.OBJECTS["tree8"]["curl_tension_n"]
 """The mount's flange above the tree's base at the curl: benchmarks/array_pick.py's for its trees."""
 LIFT_M, LIFT_SPEED_M_S = 0.05, 0.05
 PULL_RATE_N_S = 4.0
@@ -93,7 +94,8 @@ def trial(name: str, rng: np.random.Generator) -> dict[str, Any]:
     try:
         group.add_object({**TREES[name], "name": "obj", "position_m": [x, y, 0.0],
                           "quat_wxyz": [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]})
-        p, at_cap = hold_probe.open_descend_curl(group, (x, y), TRUNK_TOP_M, GRASP_HEIGHT_M)
+        p, at_cap = hold_probe.open_descend_curl(group, (x, y), TRUNK_TOP_M, GRASP_HEIGHT_M,
+                                                   CURL_TENSION_N)
         p.run(0.5)
         world = group.world
         body = world.model.body("obj").id
@@ -176,7 +178,7 @@ def main() -> int:
                   f"{r['pull_out_n_mean']:.2f}), held {r['held']}/{len(r['trials'])}, cost vs bare MuJoCo "
                   f"{costs}x, {r['wall_s']:.0f} s wall", flush=True)
     out = {"benchmark": "array_load", "what": "force pulling a tree out of the 6-arm grasp (Figure 6D)",
-           "trees": TREES, "grasp_height_m": GRASP_HEIGHT_M, "curl_tension_n": hold_probe.CURL_TENSION_N,
+           "trees": TREES, "grasp_height_m": GRASP_HEIGHT_M, "curl_tension_n": CURL_TENSION_N,
            "lift_m": LIFT_M, "pull_rate_n_s": PULL_RATE_N_S, "max_pull_n": MAX_PULL_N,
            "pulled_out_m": PULLED_OUT_M, "jitter_m": scoop_probe.JITTER_M, "seed": args.seed,
            "seeds_note": "trials of a tree drawn from numpy default_rng([seed, tree index])",

@@ -72,7 +72,13 @@ OPEN_DEPTH_M = 0.06
 the pot (seed 2018342793, 853d7d4), box and bottle (same seed, 563f876): array_pick_trace.py's lowest arm
 point against the mount through the descent."""
 CLEARANCE_M = 0.005
-TREE = {"kind": "tree", "z": 0.0, "grasp_height_m": 0.21}
+BRANCHED_CURL_TENSION_N = 30.0
+"""The grasping pull for the trees (the step's default is PICK's 60 N): a branched object is held by the
+arms' entanglement with it, and at 60 N the release often did not let it go: at 60 N the trees were
+picked in 27 of 40 trials of the two fresh seeds 961452258 and 911302495, 11 of the 13 losses in the
+release (9 on seed 911302495; relaxing instead of pulling the gripper open, or opening at 60 N, freed
+fewer: dev seed 7), where at 30 N every tree was let go (seed 2018342793 and the demo series)."""
+TREE = {"kind": "tree", "z": 0.0, "grasp_height_m": 0.21, "curl_tension_n": BRANCHED_CURL_TENSION_N}
 OBJECTS: dict[str, dict[str, Any]] = {
     "tree8": {**TREE, "branches": 8},
     "tree4": {**TREE, "branches": 4},
@@ -110,7 +116,8 @@ PICK = {
 }
 """The pick step of missions/array_pick_cycles.yaml (grasp_height_m per object, from OBJECTS). The grasping
 motor pulls with up to 60 N, the paper's figure for its 6-arm gripper (Figure 6E: "actuated by a maximum
-force of 60 N"; the M2006's 1 N·m on its 12 mm spool would give 83 N). At 30 N the box and the bottle were
+force of 60 N"; the M2006's 1 N·m on its 12 mm spool would give 83 N); the trees' own is
+BRANCHED_CURL_TENSION_N. At 30 N the box and the bottle were
 held in none of 10 dev trials (seeds 1, 7 and 2018342793, at several heights); at 60 N and the heights
 here, the box in 2 of 3 and the bottle in 3 of 3 (seed 7): the arms' squeeze on an object without an
 undercut grows with the pull."""
@@ -139,11 +146,13 @@ def fleet_with_arms(arms: int, radius_m: float, solver: str = "scene") -> LocalF
     return LocalFleet(fleet_configs(arms, radius_m, solver))
 
 
-def trial_steps(name: str, trial: int, rng: np.random.Generator) -> list[dict[str, Any]]:
-    """Place the object (jittered), pick it, take it away."""
+def trial_steps(name: str, trial: int, rng: np.random.Generator,
+                overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
+    """Place the object (jittered), pick it (PICK, the object's own step fields, then `overrides`: the
+    run's --set), take it away."""
     spec = dict(OBJECTS[name])
     z = spec.pop("z")
-    grasp_height_m = spec.pop("grasp_height_m")
+    step = {k: spec.pop(k) for k in ("grasp_height_m", "curl_tension_n") if k in spec}
     dx, dy = rng.uniform(-JITTER_M, JITTER_M, 2)
     yaw = rng.uniform(0, 2 * math.pi)
     x, y = PICK_AT[0] + dx, PICK_AT[1] + dy
@@ -152,16 +161,17 @@ def trial_steps(name: str, trial: int, rng: np.random.Generator) -> list[dict[st
                 "quat_wxyz": [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]}]
     return [
         {"type": "scene", "device": "array_gripper", "add": add},
-        {**PICK, "name": f"pick {obj}", "object": obj, "grasp_height_m": grasp_height_m},
+        {**PICK, "name": f"pick {obj}", "object": obj, **step, **(overrides or {})},
         {"type": "scene", "device": "array_gripper", "remove": [a["name"] for a in add]},
     ]
 
 
-def run_object(fleet: LocalFleet, name: str, trials: int, rng: np.random.Generator) -> dict[str, Any]:
+def run_object(fleet: LocalFleet, name: str, trials: int, rng: np.random.Generator,
+               overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     """`trials` pick cycles of one object in one mission; per-trial outcome and measured values."""
     steps: list[dict[str, Any]] = [{"type": "activate", "devices": ["array_gripper", "rigid_arm"]}]
     for k in range(trials):
-        steps += trial_steps(name, k, rng)
+        steps += trial_steps(name, k, rng, overrides)
     spec = MissionSpec.model_validate({"name": "array_pick_bench", "steps": steps})
     started, cpu_started = time.perf_counter(), time.process_time()
     sim_started = fleet.now_s()
@@ -188,12 +198,12 @@ def run_object(fleet: LocalFleet, name: str, trials: int, rng: np.random.Generat
 
 
 def run_pair(arms: int, name: str, trials: int, seed: int, radius_m: float, solver: str,
-             pick: dict[str, Any]) -> tuple[int, str, dict[str, Any]]:
-    """One (arm count, object) pair on a fresh gripper, its trials drawn from (seed, arms, object)."""
-    PICK.update(pick)  # a worker process starts with the module's defaults
+             overrides: dict[str, Any]) -> tuple[int, str, dict[str, Any]]:
+    """One (arm count, object) pair on a fresh gripper, its trials drawn from (seed, arms, object); the
+    run's --set `overrides` win over PICK and the object's own fields."""
     rng = np.random.default_rng([seed, arms, list(OBJECTS).index(name)])
     with fleet_with_arms(arms, radius_m, solver) as fleet:
-        return arms, name, run_object(fleet, name, trials, rng)
+        return arms, name, run_object(fleet, name, trials, rng, overrides)
 
 
 def main() -> int:
@@ -217,7 +227,8 @@ def main() -> int:
     args = ap.parse_args()
     check_run_args(ap, args)
     try:
-        PICK.update(step_overrides(args.set))
+        overrides = step_overrides(args.set)
+        PICK.update(overrides)  # as run, in the result file (a worker process keeps the module's PICK)
         probe_step = {**PICK, "object": "o", "grasp_height_m": 0.1}
         MissionSpec.model_validate({"name": "check", "steps": [probe_step]})
     except ValueError as exc:  # pydantic's ValidationError is a ValueError: names the bad field
@@ -231,7 +242,7 @@ def main() -> int:
     for arms in args.arms:
         radius_m = circle_radius_m(arms) if args.circle_radius is None else args.circle_radius
         table[str(arms)] = {"objects": {}, "circle_radius_m": round(radius_m, 4)}
-        jobs += [(arms, name, args.trials, args.seed, radius_m, args.solver, dict(PICK))
+        jobs += [(arms, name, args.trials, args.seed, radius_m, args.solver, overrides)
                  for name in args.objects]
     out: dict[str, Any] = {}
     with ProcessPoolExecutor(max_workers=args.workers) as pool:

@@ -48,7 +48,7 @@ steps:
         approach_height_m: 0.45 m
         grasp_height_m: 0.21 m
         lift_height_m: 0.45 m
-        curl_tension_n: 60 N  # the paper's 6-arm gripper: "actuated by a maximum force of 60 N" (Figure 6E)
+        curl_tension_n: 30 N  # trees: held by entanglement; at 60 N the release often did not free them
         curl_time_s: 4 s      # the coils' time to form round the object before the lift
         lift_speed_m_s: 0.05 m/s
         release_tension_n: 20 N
@@ -62,14 +62,16 @@ steps:
     var: item
     times_each: 1
     steps:
-      - {<<: *pick, grasp_height_m: 0.12 m}
+      # the paper's 60 N (Figure 6E: "actuated by a maximum force of 60 N"): objects without branches
+      # are held by the arms' squeeze, which grows with the pull (benchmarks/array_pick.py)
+      - {<<: *pick, grasp_height_m: 0.12 m, curl_tension_n: 60 N}
   - type: repeat
     name: pot
     over: [pot]
     var: item
     times_each: 1
     steps:
-      - {<<: *pick, grasp_height_m: 0.185 m}
+      - {<<: *pick, grasp_height_m: 0.185 m, curl_tension_n: 60 N}
   - type: move_mount
     name: home
     device: rigid_arm
