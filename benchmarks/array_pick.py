@@ -73,11 +73,13 @@ the pot (seed 2018342793, 853d7d4), box and bottle (same seed, 563f876): array_p
 point against the mount through the descent."""
 CLEARANCE_M = 0.005
 BRANCHED_CURL_TENSION_N = 30.0
-"""The grasping pull for the trees (the step's default is PICK's 60 N): a branched object is held by the
-arms' entanglement with it, and at 60 N the release often did not let it go: at 60 N the trees were
-picked in 27 of 40 trials of the two fresh seeds 961452258 and 911302495, 11 of the 13 losses in the
-release (9 on seed 911302495; relaxing instead of pulling the gripper open, or opening at 60 N, freed
-fewer: dev seed 7), where at 30 N every tree was let go (seed 2018342793 and the demo series)."""
+"""The grasping pull for the trees (the other objects get PICK's 60 N): 30 N, the pull the trees had before
+60 N was brought in for the objects without branches (the demo's tree8, 5/5 in its series). 60 N did not
+pick the trees more often: 27 of 40 tree picks at 60 N (fresh seeds 961452258 and 911302495), 13 of 20 at
+30 N (fresh seed 2016160726). Most tree losses are in the release at either pull (11 of 13 at 60 N, 7 of
+7 at 30 N): the arms stay entangled and the tree does not drop (tree16 lost 4 of 5 at each), or the
+opening pull curls the arms up and lifts the tree with them (8 of the 18 rose, by 9-198 mm). Relaxing
+instead of pulling the gripper open, or opening at 60 N, freed fewer (dev seed 7)."""
 TREE = {"kind": "tree", "z": 0.0, "grasp_height_m": 0.21, "curl_tension_n": BRANCHED_CURL_TENSION_N}
 OBJECTS: dict[str, dict[str, Any]] = {
     "tree8": {**TREE, "branches": 8},

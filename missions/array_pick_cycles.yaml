@@ -48,7 +48,7 @@ steps:
         approach_height_m: 0.45 m
         grasp_height_m: 0.21 m
         lift_height_m: 0.45 m
-        curl_tension_n: 30 N  # trees: held by entanglement; at 60 N the release often did not free them
+        curl_tension_n: 30 N  # trees: 60 N did not pick them more often (benchmarks/array_pick.py)
         curl_time_s: 4 s      # the coils' time to form round the object before the lift
         lift_speed_m_s: 0.05 m/s
         release_tension_n: 20 N

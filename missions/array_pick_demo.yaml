@@ -19,7 +19,7 @@ steps:
     approach_height_m: 0.45 m
     grasp_height_m: 0.21 m
     lift_height_m: 0.36 m
-    curl_tension_n: 30 N  # a tree's pull (at 60 N the release often did not free it: benchmarks/array_pick.py)
+    curl_tension_n: 30 N  # a tree's pull: 60 N did not pick trees more often (benchmarks/array_pick.py)
     curl_time_s: 4 s      # the coils' time to form round the object before the lift
     lift_speed_m_s: 0.05 m/s
     release_tension_n: 20 N
