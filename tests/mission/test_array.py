@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from spirob_fleet.device_config import DeviceConfig, load_device_file
 from spirob_fleet.mission.engine import MissionEngine
@@ -18,6 +19,7 @@ STRICT_PICK = {"curl_time_s": 4.0, "lift_speed_m_s": 0.05}
 """The pick cycle of benchmarks/array_pick.py: the curl given 4 s to form its coils, a 5 cm/s lift."""
 
 DEVICES = Path(__file__).resolve().parents[2] / "devices"
+MISSIONS = DEVICES.parent / "missions"
 
 def gripper_configs(arms: int = 6) -> list[DeviceConfig]:
     """The array gripper and the rigid arm, the flange's home orientation the sim's (arms down)."""
@@ -180,3 +182,38 @@ def test_a_curl_shorter_than_its_ramp_is_refused() -> None:
 
     with pytest.raises(ValidationError, match=r"curl_time_s .* shorter than curl_ramp_s"):
         ArrayPickStep.model_validate(pick(curl_ramp_s=2.0, curl_time_s=1.0))
+
+
+def _pot_grasp_height_m() -> float:
+    """The pot's grasp height in missions/array_pick_cycles.yaml (its `pot` repeat's pick)."""
+    cycles = yaml.safe_load((MISSIONS / "array_pick_cycles.yaml").read_text())
+    [pot] = [s for s in cycles["steps"] if s.get("name") == "pot"]
+    return float(str(pot["steps"][0]["grasp_height_m"]).split()[0])
+
+
+@pytest.mark.parametrize("height", ["mission's", "old 20 mm over the rim"])
+def test_the_open_gripper_descends_onto_a_pot_only_below_the_missions_grasp_height(height: str) -> None:
+    """A pot wider than the gripper: descending open (the outer group pulled, as the pick's approach) to
+    the mission's grasp height, the open arms stay clear of its rim; to 20 mm over the rim (the height
+    before, 0.14 m) they press on it — what made the pot's lift lag, and a collision on a real arm."""
+    flange_m = _pot_grasp_height_m() if height == "mission's" else 0.14
+    pot = {"kind": "pot", "name": "pot", "diameter_m": 0.16, "height_m": 0.12, "mass_kg": 0.05,
+           "position_m": [0.3, 0.0, 0.0]}
+    opened = [{"cable": "inner", "mode": "relaxed", "setpoint": 0.0},
+              {"cable": "outer", "mode": "force", "setpoint": 10.0}]  # the step's open_tension_n
+    steps = [{"type": "cables", "device": "array_gripper", "set": opened, "hold_s": 0.3},
+             {"type": "move_mount", "device": "rigid_arm", "position_m": [0.3, 0.0, 0.45], "speed_m_s": 0.25},
+             {"type": "move_mount", "device": "rigid_arm", "position_m": [0.3, 0.0, flange_m],
+              "speed_m_s": 0.25},
+             {"type": "wait", "duration_s": 0.2}]
+    with WatchedFleet(gripper_configs(), watch="pot") as fleet:
+        result = run(fleet, *steps, scene=[pot])
+    assert result.outcome == "success", result.reason
+    samples = np.array(fleet.samples)
+    assert samples[-1, 5] == pytest.approx(flange_m, abs=0.005)  # the mount got there
+    peak_contact_n = samples[:, 6].max()
+    if height == "mission's":
+        assert flange_m >= 0.12 + 0.05  # the rim, and the open arms' 50-59 mm below the flange
+        assert peak_contact_n == 0.0
+    else:
+        assert peak_contact_n > 10.0
