@@ -80,6 +80,7 @@ pick the trees more often: 27 of 40 tree picks at 60 N (fresh seeds 961452258 an
 7 at 30 N): the arms stay entangled and the tree does not drop (tree16 lost 4 of 5 at each), or the
 opening pull curls the arms up and lifts the tree with them (8 of the 18 rose, by 9-198 mm). Relaxing
 instead of pulling the gripper open, or opening at 60 N, freed fewer (dev seed 7)."""
+POT_HEIGHT_M = 0.12
 TREE = {"kind": "tree", "z": 0.0, "grasp_height_m": 0.21, "curl_tension_n": BRANCHED_CURL_TENSION_N}
 OBJECTS: dict[str, dict[str, Any]] = {
     "tree8": {**TREE, "branches": 8},
@@ -88,8 +89,8 @@ OBJECTS: dict[str, dict[str, Any]] = {
     "tree16": {**TREE, "branches": 16},
     "tennis_ball": {"kind": "sphere", "diameter_m": 0.065, "mass_kg": 0.058, "z": 0.0325,
                     "grasp_height_m": 0.12},
-    "pot": {"kind": "pot", "diameter_m": 0.16, "height_m": 0.12, "mass_kg": 0.05, "z": 0.0,
-            "grasp_height_m": round(0.12 + OPEN_DEPTH_M + CLEARANCE_M, 3)},
+    "pot": {"kind": "pot", "diameter_m": 0.16, "height_m": POT_HEIGHT_M, "mass_kg": 0.05, "z": 0.0,
+            "grasp_height_m": round(POT_HEIGHT_M + OPEN_DEPTH_M + CLEARANCE_M, 3)},
     "plush": {"kind": "egg", "diameter_m": 0.07, "length_m": 0.09, "mass_kg": 0.04, "z": 0.045,
               "grasp_height_m": 0.13},
     "box": {"kind": "box", "size_m": [0.05, 0.05, 0.05], "z": 0.025, "grasp_height_m": 0.11},

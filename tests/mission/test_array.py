@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 
 from spirob_fleet.device_config import DeviceConfig, load_device_file
 from spirob_fleet.mission.engine import MissionEngine
 from spirob_fleet.mission.local import LocalFleet
+from spirob_fleet.mission.spec import load_mission
 from tests.mission.conftest import mission
 
 STRICT_PICK = {"curl_time_s": 4.0, "lift_speed_m_s": 0.05}
@@ -184,23 +184,25 @@ def test_a_curl_shorter_than_its_ramp_is_refused() -> None:
         ArrayPickStep.model_validate(pick(curl_ramp_s=2.0, curl_time_s=1.0))
 
 
-def _pot_grasp_height_m() -> float:
-    """The pot's grasp height in missions/array_pick_cycles.yaml (its `pot` repeat's pick)."""
-    cycles = yaml.safe_load((MISSIONS / "array_pick_cycles.yaml").read_text())
-    [pot] = [s for s in cycles["steps"] if s.get("name") == "pot"]
-    return float(str(pot["steps"][0]["grasp_height_m"]).split()[0])
+def _missions_pot_pick() -> tuple[dict, object]:
+    """The pot of missions/array_pick_cycles.yaml (its scene) and its pick step (the `pot` repeat's)."""
+    cycles = load_mission(MISSIONS / "array_pick_cycles.yaml")
+    [pot] = [o for o in cycles.scene["array_gripper"] if o["name"] == "pot"]
+    [repeat] = [s for s in cycles.steps if s.name == "pot"]
+    return pot, repeat.steps[0]
 
 
 @pytest.mark.parametrize("height", ["mission's", "old 20 mm over the rim"])
 def test_the_open_gripper_descends_onto_a_pot_only_below_the_missions_grasp_height(height: str) -> None:
     """A pot wider than the gripper: descending open (the outer group pulled, as the pick's approach) to
     the mission's grasp height, the open arms stay clear of its rim; to 20 mm over the rim (the height
-    before, 0.14 m) they press on it — what made the pot's lift lag, and a collision on a real arm."""
-    flange_m = _pot_grasp_height_m() if height == "mission's" else 0.14
-    pot = {"kind": "pot", "name": "pot", "diameter_m": 0.16, "height_m": 0.12, "mass_kg": 0.05,
-           "position_m": [0.3, 0.0, 0.0]}
+    before) they press on it — what made the pot's lift lag, and a collision on a real arm."""
+    pot, step = _missions_pot_pick()
+    rim_m = pot["height_m"]
+    flange_m = step.grasp_height_m if height == "mission's" else rim_m + 0.02
+    pot = {**pot, "position_m": [0.3, 0.0, 0.0]}
     opened = [{"cable": "inner", "mode": "relaxed", "setpoint": 0.0},
-              {"cable": "outer", "mode": "force", "setpoint": 10.0}]  # the step's open_tension_n
+              {"cable": "outer", "mode": "force", "setpoint": step.open_tension_n}]
     steps = [{"type": "cables", "device": "array_gripper", "set": opened, "hold_s": 0.3},
              {"type": "move_mount", "device": "rigid_arm", "position_m": [0.3, 0.0, 0.45], "speed_m_s": 0.25},
              {"type": "move_mount", "device": "rigid_arm", "position_m": [0.3, 0.0, flange_m],
@@ -213,7 +215,7 @@ def test_the_open_gripper_descends_onto_a_pot_only_below_the_missions_grasp_heig
     assert samples[-1, 5] == pytest.approx(flange_m, abs=0.005)  # the mount got there
     peak_contact_n = samples[:, 6].max()
     if height == "mission's":
-        assert flange_m >= 0.12 + 0.05  # the rim, and the open arms' 50-59 mm below the flange
+        assert flange_m >= rim_m + 0.05  # the rim, and the open arms' 50-59 mm below the flange
         assert peak_contact_n == 0.0
     else:
         assert peak_contact_n > 10.0
