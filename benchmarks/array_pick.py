@@ -65,6 +65,8 @@ PICK_AT = (0.3, 0.0)
 JITTER_M = 0.01
 ARM_PITCH_M = 0.042
 """Arc length per arm on the mount's circle: the 30 mm base and a 12 mm gap."""
+ARM_BASE_M = 0.030
+"""The arms' base diameter (the paper's 30 mm): the circle's inside is its radius less half of it."""
 MIN_RADIUS_M = 0.03
 
 OPEN_DEPTH_M = 0.06
@@ -94,7 +96,8 @@ OBJECTS: dict[str, dict[str, Any]] = {
     "plush": {"kind": "egg", "diameter_m": 0.07, "length_m": 0.09, "mass_kg": 0.04, "z": 0.045,
               "grasp_height_m": 0.13},
     "box": {"kind": "box", "size_m": [0.05, 0.05, 0.05], "z": 0.025, "grasp_height_m": 0.11},
-    "bottle": {"kind": "cylinder", "diameter_m": 0.04, "height_m": 0.15, "z": 0.075, "grasp_height_m": 0.085},
+    "bottle": {"kind": "cylinder", "diameter_m": 0.04, "height_m": 0.15, "z": 0.075, "grasp_height_m": 0.085,
+               "wider_than_circle_grasp_height_m": 0.16},
     "small_ball": {"kind": "sphere", "diameter_m": 0.04, "z": 0.02, "grasp_height_m": 0.11},
 }
 """Ten objects like the paper's Table S2: trees of 2/4/8/16 branches (the TreeSpec defaults: 20 cm
@@ -108,8 +111,10 @@ egg shape, 40 g), box, bottle, small ball. Their grasp heights follow what the c
 - wider than the open gripper (the pot): the open arms (OPEN_DEPTH_M below the flange) clear the rim by
   CLEARANCE_M. At 20 mm over the rim they were pressed onto it with 250-450 N through the descent and
   curl (array_pick_trace.py, seed 2018342793) and the pot rose 98-118 of 150 mm.
-The pot's and the bottle's heights were changed after dev trials (seed 7: 3/3 each); with fewer arms
-(3-5, a 30-33 mm circle) the bottle no longer fits inside the circle (not run)."""
+The pot's and the bottle's heights were changed after dev trials (seed 7: 3/3 each). With 3-5 arms (a
+30-33 mm circle, its inside 15-18 mm from the axis) the bottle (20 mm radius) does not fit inside the
+circle: there it is a short object like the box, the flange 8.5 cm over its top
+(`wider_than_circle_grasp_height_m`; grasp_height_m() chooses) — set before any run with those arms."""
 
 PICK = {
     "type": "array_pick", "gripper": "array_gripper", "mount": "rigid_arm",
@@ -131,6 +136,20 @@ def circle_radius_m(arms: int) -> float:
     return max(MIN_RADIUS_M, arms * ARM_PITCH_M / (2 * math.pi))
 
 
+def circle_inside_m(arms: int) -> float:
+    """How far the inner edge of the arms' bases is from the mount's axis, with `arms` arms."""
+    return circle_radius_m(arms) - ARM_BASE_M / 2
+
+
+def grasp_height_m(spec: dict[str, Any], arms: int) -> float:
+    """The object's grasp height with `arms` arms: its own, unless the object is wider than the circle's
+    inside and has a height for that (`wider_than_circle_grasp_height_m`: the bottle)."""
+    wide = spec.get("wider_than_circle_grasp_height_m")
+    if wide is not None and spec["diameter_m"] / 2 > circle_inside_m(arms):
+        return float(wide)
+    return float(spec["grasp_height_m"])
+
+
 def fleet_configs(arms: int, radius_m: float, solver: str = "scene") -> list[Any]:
     """The gripper with `arms` arms on a circle of `radius_m` (MuJoCo's `solver`: the scene's by default)
     and the rigid arm (its flange at the sim's arms-down orientation)."""
@@ -149,13 +168,17 @@ def fleet_with_arms(arms: int, radius_m: float, solver: str = "scene") -> LocalF
     return LocalFleet(fleet_configs(arms, radius_m, solver))
 
 
-def trial_steps(name: str, trial: int, rng: np.random.Generator,
+def trial_steps(name: str, trial: int, rng: np.random.Generator, arms: int = 6,
                 overrides: dict[str, Any] | None = None) -> list[dict[str, Any]]:
-    """Place the object (jittered), pick it (PICK, the object's own step fields, then `overrides`: the
-    run's --set), take it away."""
+    """Place the object (jittered), pick it (PICK, the object's own step fields for `arms` arms, then
+    `overrides`: the run's --set), take it away."""
     spec = dict(OBJECTS[name])
     z = spec.pop("z")
-    step = {k: spec.pop(k) for k in ("grasp_height_m", "curl_tension_n") if k in spec}
+    step = {"grasp_height_m": grasp_height_m(spec, arms)}
+    if "curl_tension_n" in spec:
+        step["curl_tension_n"] = spec.pop("curl_tension_n")
+    spec.pop("grasp_height_m")
+    spec.pop("wider_than_circle_grasp_height_m", None)
     dx, dy = rng.uniform(-JITTER_M, JITTER_M, 2)
     yaw = rng.uniform(0, 2 * math.pi)
     x, y = PICK_AT[0] + dx, PICK_AT[1] + dy
@@ -169,12 +192,13 @@ def trial_steps(name: str, trial: int, rng: np.random.Generator,
     ]
 
 
-def run_object(fleet: LocalFleet, name: str, trials: int, rng: np.random.Generator,
+def run_object(fleet: LocalFleet, name: str, trials: int, rng: np.random.Generator, arms: int = 6,
                overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    """`trials` pick cycles of one object in one mission; per-trial outcome and measured values."""
+    """`trials` pick cycles of one object in one mission (the fleet's gripper has `arms` arms); per-trial
+    outcome and measured values."""
     steps: list[dict[str, Any]] = [{"type": "activate", "devices": ["array_gripper", "rigid_arm"]}]
     for k in range(trials):
-        steps += trial_steps(name, k, rng, overrides)
+        steps += trial_steps(name, k, rng, arms, overrides)
     spec = MissionSpec.model_validate({"name": "array_pick_bench", "steps": steps})
     started, cpu_started = time.perf_counter(), time.process_time()
     sim_started = fleet.now_s()
@@ -206,7 +230,7 @@ def run_pair(arms: int, name: str, trials: int, seed: int, radius_m: float, solv
     run's --set `overrides` win over PICK and the object's own fields."""
     rng = np.random.default_rng([seed, arms, list(OBJECTS).index(name)])
     with fleet_with_arms(arms, radius_m, solver) as fleet:
-        return arms, name, run_object(fleet, name, trials, rng, overrides)
+        return arms, name, run_object(fleet, name, trials, rng, arms, overrides)
 
 
 def main() -> int:
@@ -295,7 +319,8 @@ def write(args: argparse.Namespace, table: dict[str, Any], complete: bool) -> di
         objects = {**old.get(arms, {}).get("objects", {}), **row["objects"]}
         n = sum(r["trials"] for r in objects.values())
         ok = sum(r["successes"] for r in objects.values())
-        merged[arms] = {**row, "objects": objects, "trials": n, "success_rate": ok / max(1, n)}
+        merged[arms] = {**row, "objects": objects, "trials": n, "success_rate": ok / max(1, n),
+                        "seed": args.seed}  # with --merge, rows from other runs keep their own
     out = {
         "benchmark": "array_pick",
         "what": "array gripper pick cycles in MuJoCo through the mission engine (array_pick step)",
@@ -361,7 +386,8 @@ def plot(out: dict[str, Any], path: Path) -> None:
     ax.set_ylabel("success rate (%)")
     ax.set_ylim(0, 105)
     ax.set_xticks(arms)
-    ax.set_title(f"array pick, strict (seed {out['seed']}); dots: per object", fontsize=9)
+    seeds = sorted({str(row.get("seed", out["seed"])) for row in by_arms.values()})
+    ax.set_title(f"array pick, strict (seed {', '.join(seeds)}); dots: per object", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

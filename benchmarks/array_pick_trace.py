@@ -145,7 +145,7 @@ def main() -> int:
     configs = array_pick.fleet_configs(args.arms, array_pick.circle_radius_m(args.arms))
     started = time.process_time()
     with TracingFleet(configs, args.object, args.arms) as fleet:
-        pick = array_pick.run_object(fleet, args.object, 1, rng)
+        pick = array_pick.run_object(fleet, args.object, 1, rng, args.arms)
         samples = fleet.samples
     cpu_s = time.process_time() - started
     [row] = pick["picks"]
