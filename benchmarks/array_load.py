@@ -6,11 +6,11 @@ is lower at 16 ("not enough space for the gripper to fully entangle"). Here, per
 TreeSpec defaults: 20 cm trunk, 7 cm branches at 45°; the second 8-branch tree, whose shape the text
 does not give, has 9 cm branches at 25°, our choice) stands jittered (±JITTER_M, a random turn) at the
 pick spot; the gripper runs the pick cycle's motions (benchmarks/array_hold_probe.py,
-open_descend_curl: open, descend to array_pick's grasp height, curl with the grasping cable capped at
-the pick's tension for trees, 30 N, then held at it), lifts LIFT_M, and then a downward force on
-the tree's centre of mass, like the sensor's pull, grows at PULL_RATE_N_S until the tree has left its place in
-the gripper by PULLED_OUT_M: the force then (the tree's weight not included) is the trial's load
-capacity. A tree that does not come up with the lift has capacity 0.
+open_descend_curl: open, descend to 1 cm over the tree's highest point as array_pick's trees, curl
+with the grasping cable capped at the pick's tension for trees, 30 N, then held at it), lifts LIFT_M,
+and then a downward force on the tree's centre of mass, like the sensor's pull, grows at PULL_RATE_N_S
+until the tree has left its place in the gripper by PULLED_OUT_M: the force then (the tree's weight not
+included) is the trial's load capacity. A tree that does not come up with the lift has capacity 0.
 
 Also measured, once per trial while the tree hangs in the grasp: the cost of the model (wall time per
 simulated second through the sim backend) against bare MuJoCo (mj_step on a copy of the same model and
@@ -46,6 +46,7 @@ hold_probe = SimpleNamespace(**runpy.run_path(str(ROOT / "benchmarks" / "array_h
 scoop_probe, array_pick = hold_probe.scoop_probe, hold_probe.array_pick
 
 from spirob_fleet.provenance import write_result  # noqa: E402
+from spirob_fleet.sim.objects import parse_object, top_m  # noqa: E402
 
 RESULT = ROOT / "benchmarks" / "results" / "array_load.json"
 MAX_WORKERS = array_pick.MAX_WORKERS
@@ -56,10 +57,12 @@ TREES: dict[str, dict[str, Any]] = {
     "tree8b": {"kind": "tree", "branches": 8, "branch_length_m": 0.09, "branch_elevation_deg": 25.0},
     "tree16": {"kind": "tree", "branches": 16},
 }
-TRUNK_TOP_M = 0.2
-GRASP_HEIGHT_M = array_pick.OBJECTS["tree8"]["grasp_height_m"]
+TOP_M = {name: top_m(parse_object(tree)) for name, tree in TREES.items()}
+"""Each tree's highest point above its base (its highest branch tip)."""
+GRASP_HEIGHT_M = {name: round(top + array_pick.OVER_TOP_M, 4) for name, top in TOP_M.items()}
+"""The mount's flange above the tree's base at the curl: as benchmarks/array_pick.py's trees, OVER_TOP_M
+over the tree's own top."""
 CURL_TENSION_N = array_pick.OBJECTS["tree8"]["curl_tension_n"]
-"""The mount's flange above the tree's base at the curl: benchmarks/array_pick.py's for its trees."""
 LIFT_M, LIFT_SPEED_M_S = 0.05, 0.05
 PULL_RATE_N_S = 4.0
 """How fast the pull grows: slow against the arms' settling (tens of ms), like a hand-cranked sensor."""
@@ -94,7 +97,7 @@ def trial(name: str, rng: np.random.Generator) -> dict[str, Any]:
     try:
         group.add_object({**TREES[name], "name": "obj", "position_m": [x, y, 0.0],
                           "quat_wxyz": [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]})
-        p, at_cap = hold_probe.open_descend_curl(group, (x, y), TRUNK_TOP_M, GRASP_HEIGHT_M,
+        p, at_cap = hold_probe.open_descend_curl(group, (x, y), TOP_M[name], GRASP_HEIGHT_M[name],
                                                    CURL_TENSION_N)
         p.run(0.5)
         world = group.world

@@ -58,6 +58,7 @@ from spirob_fleet.mission.engine import MissionEngine  # noqa: E402
 from spirob_fleet.mission.local import LocalFleet  # noqa: E402
 from spirob_fleet.mission.spec import MissionSpec  # noqa: E402
 from spirob_fleet.provenance import write_result  # noqa: E402
+from spirob_fleet.sim.objects import parse_object, top_m  # noqa: E402
 
 RESULT = ROOT / "benchmarks" / "results" / "array_pick.json"
 MAX_WORKERS = 2
@@ -76,19 +77,32 @@ point against the mount through the descent."""
 CLEARANCE_M = 0.005
 BRANCHED_CURL_TENSION_N = 30.0
 """The grasping pull for the trees (the other objects get PICK's 60 N): 30 N, the pull the trees had before
-60 N was brought in for the objects without branches (the demo's tree8, 5/5 in its series). 60 N did not
-pick the trees more often: 27 of 40 tree picks at 60 N (fresh seeds 961452258 and 911302495), 13 of 20 at
-30 N (fresh seed 2016160726). Most tree losses are in the release at either pull (11 of 13 at 60 N, 7 of
-7 at 30 N): the arms stay entangled and the tree does not drop (tree16 lost 4 of 5 at each), or the
-opening pull curls the arms up and lifts the tree with them (8 of the 18 rose, by 9-198 mm). Relaxing
-instead of pulling the gripper open, or opening at 60 N, freed fewer (dev seed 7)."""
+60 N was brought in for the objects without branches. 60 N did not pick the trees more often (27 of 40
+tree picks, fresh seeds 961452258 and 911302495, against 13 of 20 at 30 N, 2016160726), both with the
+flange over the trunk's top, not the tree's (see tree())."""
+OVER_TOP_M = 0.01
+"""A tall object narrower than the circle gets the flange this far over its top (its highest point)."""
 POT_HEIGHT_M = 0.12
-TREE = {"kind": "tree", "z": 0.0, "grasp_height_m": 0.21, "curl_tension_n": BRANCHED_CURL_TENSION_N}
+
+
+def tree(branches: int) -> dict[str, Any]:
+    """A tree of `branches` branches (TreeSpec's defaults), the flange OVER_TOP_M over its highest branch
+    tip (sim.objects.top_m: 2.5-29 mm above the trunk's 0.21 m top, for 2-16 branches). Until 90a5d25 the
+    flange went 1 cm over the trunk's top: the upper branches then stood among the arms' roots (the sim's
+    flange does not collide; a real one would have stopped the descent), and the opening arms clamped
+    them there: 18 of the 20 tree picks lost over three fresh seeds were lost in the release. A tree16 so
+    held (dev seed 7) was pressed by the arms with 22 N in the hover and 57 N after the opening, its
+    roots' units 22-25 touching (benchmarks/array_release_probe.py); over its top, 4 N, and released."""
+    top = top_m(parse_object({"kind": "tree", "branches": branches}))
+    return {"kind": "tree", "branches": branches, "z": 0.0, "grasp_height_m": round(top + OVER_TOP_M, 4),
+            "curl_tension_n": BRANCHED_CURL_TENSION_N}
+
+
 OBJECTS: dict[str, dict[str, Any]] = {
-    "tree8": {**TREE, "branches": 8},
-    "tree4": {**TREE, "branches": 4},
-    "tree2": {**TREE, "branches": 2},
-    "tree16": {**TREE, "branches": 16},
+    "tree8": tree(8),
+    "tree4": tree(4),
+    "tree2": tree(2),
+    "tree16": tree(16),
     "tennis_ball": {"kind": "sphere", "diameter_m": 0.065, "mass_kg": 0.058, "z": 0.0325,
                     "grasp_height_m": 0.12},
     "pot": {"kind": "pot", "diameter_m": 0.16, "height_m": POT_HEIGHT_M, "mass_kg": 0.05, "z": 0.0,
@@ -105,8 +119,9 @@ trunk, 7 cm branches at 45°, ~27 g), a tennis ball, a pot wider than the grippe
 egg shape, 40 g), box, bottle, small ball. Their grasp heights follow what the curled arms can hold
 (the curled bundle reaches ~9.5 cm below the flange; array_pick_trace.py):
 - taller than that bundle and narrower than the arms' circle (its inner edge 25 mm from the axis with
-  six arms): into the circle, the flange 1 cm over the top, the arms curling along the side — the trees
-  (trunk 20 cm) and the bottle (150 mm; at 4.5 cm over its top the arms curled over its top and lost it);
+  six arms): into the circle, the flange OVER_TOP_M (1 cm) over the top — its highest point, a tree's
+  highest branch tip — the arms curling along the side: the trees (trunk 20 cm) and the bottle (150 mm;
+  at 4.5 cm over its top the arms curled over its top and lost it);
 - shorter: the flange 8.5-9 cm over the top, so the arms unroll down past it and curl in under it;
 - wider than the open gripper (the pot): the open arms (OPEN_DEPTH_M below the flange) clear the rim by
   CLEARANCE_M. At 20 mm over the rim they were pressed onto it with 250-450 N through the descent and

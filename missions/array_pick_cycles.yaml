@@ -10,7 +10,9 @@
 #   spirob-fleet mission run missions/array_pick_cycles.yaml --local
 #
 # Heights are the mount's flange above the object's position (a tree's or pot's base, a ball's
-# centre): 1 cm over a tree's trunk (taller than the arms' curled bundle, ~9.5 cm: they curl along it),
+# centre): 1 cm over a tree's highest branch tip (2.5-29 mm above its 0.21 m trunk for 2-16 branches;
+# taller than the arms' curled bundle, ~9.5 cm: they curl along it; over the trunk only, the upper
+# branches stood among the arms' roots and the opened arms clamped them there, so the tree stayed),
 # 88 mm above the ball's top (the arms unroll past it and curl in under it), and 65 mm over the pot's rim
 # (the open arms reach 50-59 mm below the flange: lower, the descent presses them onto the rim with
 # 250-450 N; benchmarks/array_pick.py's OBJECTS says how each height was found). A `repeat` substitutes
@@ -34,8 +36,8 @@ steps:
   - type: activate
     devices: [array_gripper, rigid_arm]
   - type: repeat
-    name: trees
-    over: [tree2, tree4, tree8, tree16]
+    name: tree2
+    over: [tree2]
     var: item
     times_each: 1  # N cycles per object: raise it for rates over more trials (≈ 1–3 min of CPU per cycle)
     steps:
@@ -46,7 +48,7 @@ steps:
         mount: rigid_arm
         object: ${item}
         approach_height_m: 0.45 m
-        grasp_height_m: 0.21 m
+        grasp_height_m: 0.2225 m
         lift_height_m: 0.45 m
         curl_tension_n: 30 N  # trees: 60 N did not pick them more often (benchmarks/array_pick.py)
         curl_time_s: 4 s      # the coils' time to form round the object before the lift
@@ -56,6 +58,27 @@ steps:
         settle_s: 0.5 s
         timeout_s: 30 s
         on_failure: skip
+  - type: repeat
+    name: tree4
+    over: [tree4]
+    var: item
+    times_each: 1
+    steps:
+      - {<<: *pick, grasp_height_m: 0.2375 m}
+  - type: repeat
+    name: tree8
+    over: [tree8]
+    var: item
+    times_each: 1
+    steps:
+      - {<<: *pick, grasp_height_m: 0.245 m}
+  - type: repeat
+    name: tree16
+    over: [tree16]
+    var: item
+    times_each: 1
+    steps:
+      - {<<: *pick, grasp_height_m: 0.2487 m}
   - type: repeat
     name: ball
     over: [ball]

@@ -17,7 +17,7 @@ steps:
     mount: rigid_arm
     object: tree8
     approach_height_m: 0.45 m
-    grasp_height_m: 0.21 m
+    grasp_height_m: 0.245 m  # 1 cm over its highest branch tip (0.235 m; benchmarks/array_pick.py)
     lift_height_m: 0.36 m
     curl_tension_n: 30 N  # a tree's pull: 60 N did not pick trees more often (benchmarks/array_pick.py)
     curl_time_s: 4 s      # the coils' time to form round the object before the lift

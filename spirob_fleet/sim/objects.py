@@ -178,6 +178,22 @@ def volume_m3(obj: Any) -> float:
     return base + math.pi * obj.diameter_m * obj.height_m * obj.wall_m
 
 
+def top_m(obj: Any) -> float:
+    """Height of the object's highest point above its pose origin, upright (from the geoms it is built of:
+    a tree's top is its highest branch tip, above its trunk)."""
+    g = mujoco.mjtGeom
+    tops = []
+    for gtype, size, pose, _ in _geoms(obj):
+        if "fromto" in pose:  # a capsule: its higher end and its radius
+            tops.append(max(pose["fromto"][2], pose["fromto"][5]) + size[0])
+            continue
+        z = pose.get("pos", [0, 0, 0])[2]  # rotations are about z only: they leave the height
+        half = {g.mjGEOM_SPHERE: size[0], g.mjGEOM_CYLINDER: size[1], g.mjGEOM_BOX: size[2],
+                g.mjGEOM_ELLIPSOID: size[2]}[gtype]
+        tops.append(z + half)
+    return float(max(tops))
+
+
 def add_object(spec: mujoco.MjSpec, obj: Any, name: str, solref: list[float], solimp: list[float]) -> None:
     """Add the object's body (free or fixed) and geoms to a model spec, named `name`."""
     body = spec.worldbody.add_body(name=name, pos=list(obj.position_m), quat=list(obj.quat_wxyz))

@@ -43,10 +43,18 @@ def fleet() -> Iterator[LocalFleet]:
         yield f
 
 
+def _demo_pick() -> object:
+    """The pick step of missions/array_pick_demo.yaml (an 8-branch tree)."""
+    [step] = [s for s in load_mission(MISSIONS / "array_pick_demo.yaml").steps if s.type == "array_pick"]
+    return step
+
+
 def pick(**fields) -> dict:
+    """An array pick of the object "tree": an 8-branch tree at the demo mission's height and pull."""
+    demo = _demo_pick()
     step = {"type": "array_pick", "gripper": "array_gripper", "mount": "rigid_arm", "object": "tree",
-            "approach_height_m": 0.45, "grasp_height_m": 0.21, "lift_height_m": 0.45, "settle_s": 0.5,
-            "curl_tension_n": 30.0}
+            "approach_height_m": 0.45, "grasp_height_m": demo.grasp_height_m, "lift_height_m": 0.45,
+            "settle_s": 0.5, "curl_tension_n": demo.curl_tension_n}
     return {**step, **fields}
 
 
@@ -182,6 +190,32 @@ def test_a_curl_shorter_than_its_ramp_is_refused() -> None:
 
     with pytest.raises(ValidationError, match=r"curl_time_s .* shorter than curl_ramp_s"):
         ArrayPickStep.model_validate(pick(curl_ramp_s=2.0, curl_time_s=1.0))
+
+
+def _mission_picks(path: Path) -> list[tuple[dict, object]]:
+    """Every array pick of a mission file with its object's scene entry (a repeat's `${item}` resolved)."""
+    mission_ = load_mission(path)
+    scene = {o["name"]: o for o in mission_.scene["array_gripper"]}
+    out = []
+    for top in mission_.steps:
+        for step in getattr(top, "steps", [top]):
+            if step.type == "array_pick":
+                names = top.over if step.object == "${item}" else [step.object]
+                out += [(scene[name], step) for name in names]
+    return out
+
+
+@pytest.mark.parametrize("path", ["array_pick_cycles.yaml", "array_pick_demo.yaml"])
+def test_no_object_of_a_mission_reaches_above_the_flange_at_its_grasp_height(path: str) -> None:
+    """The sim's flange does not collide (a real one does): at the grasp height an object's highest point
+    must stay below it. Over a tree's trunk alone (0.21 m), its upper branches (up to 0.239 m) stood among
+    the arms' roots, and the opening arms clamped them there (benchmarks/array_release_probe.py)."""
+    from spirob_fleet.sim.objects import parse_object, top_m
+
+    picks = _mission_picks(MISSIONS / path)
+    assert picks
+    for obj, step in picks:
+        assert step.grasp_height_m >= top_m(parse_object(obj)) + 0.005, obj["name"]
 
 
 def _missions_pot_pick() -> tuple[dict, object]:

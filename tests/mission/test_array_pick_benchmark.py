@@ -37,3 +37,15 @@ def test_a_set_override_wins_over_the_objects_own_fields(bench: ModuleType) -> N
     pick = bench.trial_steps("tree8", 0, np.random.default_rng(0), 6,
                              {"grasp_height_m": 0.3, "curl_tension_n": 50.0})[1]
     assert (pick["grasp_height_m"], pick["curl_tension_n"]) == (0.3, 50.0)
+
+
+@pytest.mark.parametrize("arms", [3, 6, 8])
+def test_no_object_reaches_above_the_flange_at_its_grasp_height(bench: ModuleType, arms: int) -> None:
+    """The sim's flange does not collide: an object whose top stood above it would sit among the arms'
+    roots (the trees did, over their trunk's top, and were clamped there when the arms opened)."""
+    from spirob_fleet.sim.objects import parse_object, top_m
+
+    for name in bench.OBJECTS:
+        [place, pick, _] = bench.trial_steps(name, 0, np.random.default_rng(0), arms)
+        obj = {k: v for k, v in place["add"][0].items() if k != "quat_wxyz"}  # upright: top_m's frame
+        assert pick["grasp_height_m"] >= top_m(parse_object(obj)) + 0.005, name
