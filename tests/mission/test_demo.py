@@ -55,3 +55,44 @@ def test_summary_leaves_out_a_hold_that_measured_nothing() -> None:
     grasp = StepRecord("3", "whip_curl", "whip", "success", measured={"held": True})
     result = SimpleNamespace(records=lambda: [waited, held, grasp])
     assert _highlights(result) == ["2 hover: max_error_m = 0.035", "3 whip: held = True"]
+
+
+def _processes_naming(text: str) -> list[int]:
+    """Pids of the processes whose command line contains `text`."""
+    pids = []
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if text in cmdline.read_bytes().replace(b"\0", b" ").decode(errors="replace"):
+                pids.append(int(cmdline.parent.name))
+        except OSError:  # the process ended while we looked
+            continue
+    return pids
+
+
+@pytest.mark.whole_machine
+def test_a_terminated_demo_stops_the_fleet_it_started(tmp_path: Path) -> None:
+    """SIGTERM (a service stop, `timeout`) ends the demo as Ctrl-C does: its fleet is stopped. Before,
+    Python's default ended the demo at once and left the fleet's `up` and agents running (in a session of
+    their own)."""
+    env = {**os.environ, CONFIG_DIR_ENV: str(tmp_path / "config")}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "spirob_fleet.cli", "demo", "missions/octopus_grasp.yaml",
+         "--runs-dir", str(tmp_path / "runs")],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )
+    endpoint = None
+    try:
+        for line in proc.stdout:
+            if line.startswith("starting the simulated fleet"):
+                endpoint = line.split(" on ")[1].split(";")[0]
+            if line.startswith("fleet up in"):
+                break
+        assert endpoint and _processes_naming(endpoint), "the demo's fleet did not start"
+        proc.terminate()
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 143, proc.stderr.read()[-2000:]
+    assert "terminated" in proc.stderr.read()
+    assert _processes_naming(endpoint) == []  # `up` and every agent it started are gone
