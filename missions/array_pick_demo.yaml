@@ -18,7 +18,7 @@ steps:
     object: tree8
     approach_height_m: 0.45 m
     grasp_height_m: 0.245 m  # 1 cm over its highest branch tip (0.235 m; benchmarks/array_pick.py)
-    lift_height_m: 0.36 m
+    lift_height_m: 0.395 m  # the 15 cm lift of the pick benchmark (its max_lift_m) over the grasp height
     curl_tension_n: 30 N  # a tree's pull: 60 N did not pick trees more often (benchmarks/array_pick.py)
     curl_time_s: 4 s      # the coils' time to form round the object before the lift
     lift_speed_m_s: 0.05 m/s
