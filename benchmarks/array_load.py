@@ -59,7 +59,7 @@ TREES: dict[str, dict[str, Any]] = {
 }
 TOP_M = {name: top_m(parse_object(tree)) for name, tree in TREES.items()}
 """Each tree's highest point above its base (its highest branch tip)."""
-GRASP_HEIGHT_M = {name: round(top + array_pick.OVER_TOP_M, 4) for name, top in TOP_M.items()}
+GRASP_HEIGHT_M = {name: array_pick.over_top_grasp_height_m(tree) for name, tree in TREES.items()}
 """The mount's flange above the tree's base at the curl: as benchmarks/array_pick.py's trees, OVER_TOP_M
 over the tree's own top."""
 CURL_TENSION_N = array_pick.OBJECTS["tree8"]["curl_tension_n"]

@@ -85,6 +85,11 @@ OVER_TOP_M = 0.01
 POT_HEIGHT_M = 0.12
 
 
+def over_top_grasp_height_m(obj: dict[str, Any]) -> float:
+    """The flange OVER_TOP_M over the object's highest point (sim.objects.top_m), above its pose origin."""
+    return round(top_m(parse_object(obj)) + OVER_TOP_M, 4)
+
+
 def tree(branches: int) -> dict[str, Any]:
     """A tree of `branches` branches (TreeSpec's defaults), the flange OVER_TOP_M over its highest branch
     tip (sim.objects.top_m: 2.5-29 mm above the trunk's 0.21 m top, for 2-16 branches). Until 90a5d25 the
@@ -93,8 +98,8 @@ def tree(branches: int) -> dict[str, Any]:
     them there: 18 of the 20 tree picks lost over three fresh seeds were lost in the release. A tree16 so
     held (dev seed 7) was pressed by the arms with 22 N in the hover and 57 N after the opening, its
     roots' units 22-25 touching (benchmarks/array_release_probe.py); over its top, 4 N, and released."""
-    top = top_m(parse_object({"kind": "tree", "branches": branches}))
-    return {"kind": "tree", "branches": branches, "z": 0.0, "grasp_height_m": round(top + OVER_TOP_M, 4),
+    spec = {"kind": "tree", "branches": branches}
+    return {**spec, "z": 0.0, "grasp_height_m": over_top_grasp_height_m(spec),
             "curl_tension_n": BRANCHED_CURL_TENSION_N}
 
 
@@ -239,11 +244,35 @@ def run_object(fleet: LocalFleet, name: str, trials: int, rng: np.random.Generat
             "sim_s": round(fleet.now_s() - sim_started, 2), "picks": rows}
 
 
+def pair_rng(seed: int, arms: int, name: str) -> np.random.Generator:
+    """The generator of an (arm count, object) pair's trials; its first trial is what the one-trial tools
+    (array_pick_trace.py, array_release_probe.py) replay."""
+    return np.random.default_rng([seed, arms, list(OBJECTS).index(name)])
+
+
+def one_trial_args(description: str, default_object: str) -> argparse.Namespace:
+    """The command line of a tool that replays the first trial of one (arms, object) pair: --object,
+    --arms (1 to 12), --seed (a fresh one, printed, unless given), --out."""
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--object", default=default_object, choices=list(OBJECTS))
+    ap.add_argument("--arms", type=int, default=6)
+    ap.add_argument("--seed", type=int, default=None,
+                    help="array_pick.py's trial seed (default: a fresh one, printed)")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args()
+    if not 1 <= args.arms <= 12:
+        ap.error("--arms must be 1 to 12")
+    if args.seed is None:
+        args.seed = secrets.randbelow(2**31)
+    print(f"seed {args.seed} (rerun with --seed {args.seed})", flush=True)
+    return args
+
+
 def run_pair(arms: int, name: str, trials: int, seed: int, radius_m: float, solver: str,
              overrides: dict[str, Any]) -> tuple[int, str, dict[str, Any]]:
     """One (arm count, object) pair on a fresh gripper, its trials drawn from (seed, arms, object); the
     run's --set `overrides` win over PICK and the object's own fields."""
-    rng = np.random.default_rng([seed, arms, list(OBJECTS).index(name)])
+    rng = pair_rng(seed, arms, name)
     with fleet_with_arms(arms, radius_m, solver) as fleet:
         return arms, name, run_object(fleet, name, trials, rng, arms, overrides)
 

@@ -21,10 +21,8 @@ Writes benchmarks/results/array_pick_trace_<object>.json and prints the summary 
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
 import math
-import secrets
 import sys
 import time
 from pathlib import Path
@@ -129,19 +127,8 @@ def summary(samples: list[dict[str, Any]], ends: dict[str, float], start_s: floa
 
 def main() -> int:
     """Trace one pick, print the summary, write the JSON."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--object", default="tennis_ball", choices=list(array_pick.OBJECTS))
-    ap.add_argument("--arms", type=int, default=6)
-    ap.add_argument("--seed", type=int, default=None,
-                    help="array_pick.py's trial seed (default: a fresh one, printed)")
-    ap.add_argument("--out", type=Path, default=None)
-    args = ap.parse_args()
-    if not 1 <= args.arms <= 12:
-        ap.error("--arms must be 1 to 12")
-    if args.seed is None:
-        args.seed = secrets.randbelow(2**31)
-    print(f"seed {args.seed} (rerun with --seed {args.seed})", flush=True)
-    rng = np.random.default_rng([args.seed, args.arms, list(array_pick.OBJECTS).index(args.object)])
+    args = array_pick.one_trial_args(__doc__.splitlines()[0], "tennis_ball")
+    rng = array_pick.pair_rng(args.seed, args.arms, args.object)
     configs = array_pick.fleet_configs(args.arms, array_pick.circle_radius_m(args.arms))
     started = time.process_time()
     with TracingFleet(configs, args.object, args.arms) as fleet:

@@ -22,9 +22,7 @@ Writes benchmarks/results/array_release_probe_<object>.json and prints the two s
 
 from __future__ import annotations
 
-import argparse
 import importlib.util
-import secrets
 import sys
 from pathlib import Path
 from typing import Any
@@ -109,19 +107,8 @@ def snapshot(samples: list[dict[str, Any]], t_s: float) -> dict[str, Any]:
 
 def main() -> int:
     """Probe one pick, print the hover's and the release's snapshots, write the JSON."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--object", default="tree16", choices=list(array_pick.OBJECTS))
-    ap.add_argument("--arms", type=int, default=6)
-    ap.add_argument("--seed", type=int, default=None,
-                    help="array_pick.py's trial seed (default: a fresh one, printed)")
-    ap.add_argument("--out", type=Path, default=None)
-    args = ap.parse_args()
-    if not 1 <= args.arms <= 12:
-        ap.error("--arms must be 1 to 12")
-    if args.seed is None:
-        args.seed = secrets.randbelow(2**31)
-    print(f"seed {args.seed} (rerun with --seed {args.seed})", flush=True)
-    rng = np.random.default_rng([args.seed, args.arms, list(array_pick.OBJECTS).index(args.object)])
+    args = array_pick.one_trial_args(__doc__.splitlines()[0], "tree16")
+    rng = array_pick.pair_rng(args.seed, args.arms, args.object)
     configs = array_pick.fleet_configs(args.arms, array_pick.circle_radius_m(args.arms))
     with ProbingFleet(configs, args.object) as fleet:
         pick = array_pick.run_object(fleet, args.object, 1, rng, args.arms)
