@@ -45,7 +45,7 @@ def fleet() -> Iterator[LocalFleet]:
 
 def _demo_pick() -> object:
     """The pick step of missions/array_pick_demo.yaml (an 8-branch tree)."""
-    [step] = [s for s in load_mission(MISSIONS / "array_pick_demo.yaml").steps if s.type == "array_pick"]
+    [(_, step)] = _mission_picks(MISSIONS / "array_pick_demo.yaml")
     return step
 
 
@@ -220,10 +220,9 @@ def test_no_object_of_a_mission_reaches_above_the_flange_at_its_grasp_height(pat
 
 def _missions_pot_pick() -> tuple[dict, object]:
     """The pot of missions/array_pick_cycles.yaml (its scene) and its pick step (the `pot` repeat's)."""
-    cycles = load_mission(MISSIONS / "array_pick_cycles.yaml")
-    [pot] = [o for o in cycles.scene["array_gripper"] if o["name"] == "pot"]
-    [repeat] = [s for s in cycles.steps if s.name == "pot"]
-    return pot, repeat.steps[0]
+    picks = _mission_picks(MISSIONS / "array_pick_cycles.yaml")
+    [pick_] = [(o, step) for o, step in picks if o["name"] == "pot"]
+    return pick_
 
 
 @pytest.mark.parametrize("height", ["mission's", "old 20 mm over the rim"])
