@@ -267,7 +267,8 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
     obj.update(name="target", position_m=[p * math.cos(alpha), p * math.sin(alpha), z])
     given = job.get("given_xy_m")  # the position the strategy is told (a camera's, with its error)
     target = {"object": "target"} if given is None else {"position_m": [given[0], given[1], z]}
-    step: dict[str, Any] = {"type": "octopus_grasp", "device": DEVICE, "target": target, "timeout_s": 40,
+    # 40 s for each of the (at most 5) grasp attempts the step may make; a miss takes 11-18 s
+    step: dict[str, Any] = {"type": "octopus_grasp", "device": DEVICE, "target": target, "timeout_s": 200,
                             "object_size_m": object_size_m(job["name"])}  # a camera gives it too
     step.update(job.get("step", {}))
     spec = MissionSpec.model_validate(
@@ -314,6 +315,8 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
         "step_status": rec.status,
         "reason": reason,
         "measured": {k: m.get(k) for k in keep},
+        "grasp_attempts": m.get("grasp_attempts"),
+        "missed_f1_n": [a["f1_n"] for a in m.get("attempts", [])],
         "wall_s": time.perf_counter() - t0,
     }
 
@@ -503,9 +506,10 @@ def main(argv: list[str] | None = None) -> int:
     rate = sum(r["success"] for r in results) / len(results)
     goal = 0.80 if args.free else 0.95  # issue #13: >= 95 % fixed, >= 80 % free
     print(gr.summary_table(results) if draw else table(results, args.positions))
+    first = sum(r["success"] and (r.get("grasp_attempts") or 1) == 1 for r in results)
     print(
         f"success rate {rate:.1%} ({sum(r['success'] for r in results)}/{len(results)}; "
-        f"goal ≥ {goal:.0%}, paper 94.4 %)"
+        f"goal ≥ {goal:.0%}, paper 94.4 %); at the first grasp attempt {first}/{len(results)}"
         f"; {wall:.0f} s wall on a loaded 2-core machine"
     )
     summary = {
@@ -513,6 +517,7 @@ def main(argv: list[str] | None = None) -> int:
         "rate": rate,
         "trials": len(results),
         "successes": sum(r["success"] for r in results),
+        "successes_at_first_attempt": first,
         "goal": goal,
         "paper_rate": 0.944,
         "objects": "random" if draw else args.objects,
@@ -548,7 +553,7 @@ def fit(args, objects, positions, base, cal, t0) -> int:
     jobs = [
         {
             **base, "name": n, "object": o, "p_m": p, "alpha_rad": a,
-            "step": {**base["step"], "c0": f1, "c1": 0.0, "c2": 0.0},
+            "step": {**base["step"], "c0": f1, "c1": 0.0, "c2": 0.0, "attempts": 1},  # this F1⁰ alone
         }
         for n, o in objects
         for p, a in positions

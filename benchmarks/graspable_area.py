@@ -213,7 +213,7 @@ def try_points(
                 "object": obj,
                 "p_m": math.hypot(x, y),
                 "alpha_rad": math.atan2(y, x),
-                "step": {"c0": f1, "c1": 0.0, "c2": 0.0},
+                "step": {"c0": f1, "c1": 0.0, "c2": 0.0, "attempts": 1},  # what this F1⁰ does alone
                 "xy": (size, x, y),
             }
             for size, x, y, name, obj in todo

@@ -240,6 +240,10 @@ class OctopusGraspStep(StepBase):
     grasp_tension_n: Force | None = Field(None, gt=0)
     transfer_length_m: Length = Field(0.0, ge=0)
     max_reach_length_m: Length | None = Field(None, gt=0)
+    attempts: int = Field(
+        2, ge=1, le=5, description="grasps tried with a map F1⁰ rule: after one the cables say missed, the "
+        "arm packs and reaches again with the next F1⁰ the map says grasped there (timeout_s covers them all)"
+    )
 
 
 class CalibrateContactStep(StepBase):

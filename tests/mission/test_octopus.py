@@ -270,12 +270,43 @@ def test_f1_follows_the_rule_and_the_holding_cable_holds_it() -> None:
     m = result.records("octopus_grasp")[0].measured
     assert m["f1_n"] == pytest.approx(-c1 * p + c2 * alpha + c0) and m["coefficients_from"] == "step"
     assert ("force", m["f1_n"]) in {(c["mode"], c["setpoint"]) for _, c in fleet.sent if c["cable"] == 0}
+    assert [a["f1_n"] for a in m["attempts"]] == [m["f1_n"]]
     # the rule itself: coefficients from the calibration when the step has none, floored at 2 N
     assert Coefficients(14.0, 13.0, 5.0, "paper").f1_n(0.3, 0.5) == pytest.approx(12.6)
     assert Coefficients(1.0, 13.0, 0.0, "x").f1_n(0.4, 0.0) == 2.0
     assert fit_coefficients(
         [(0.2, 0.0, 11.4), (0.3, 0.2, 11.1), (0.4, 0.5, 11.3), (0.3, 0.0, 10.1)]
     ) == pytest.approx((14.0, 13.0, 5.0))
+
+
+def test_a_grasp_the_cables_say_missed_is_tried_again_with_the_next_f1_the_map_says_grasped(
+    tmp_path: Path,
+) -> None:
+    """No contact (nothing to touch, a threshold no reach crosses): the map's best F1⁰ misses, the arm
+    packs and reaches again with the next F1⁰ that grasped around the object on the map (15 N missed
+    there: never tried); each attempt is recorded with its own outcome and figures, and the step fails
+    naming every F1⁰ it tried. The linear rule tries once."""
+    store = CalibrationStore(tmp_path)
+    points = [[0.05, 0.28, 0.10, [20.0, 10.0, 5.0], [5.0, 10.0, 15.0, 20.0]],
+              [0.05, 0.30, 0.10, [20.0, 10.0], [10.0, 15.0, 20.0]]]
+    store.update(ARM, {F1_MAP_KEY: {"source": "test", "points": points}})
+    step = {**GRASP, "contact_current_a": 5.0, "target": {"p_m": 0.3, "alpha_rad": 0.35},
+            "object_size_m": 0.05, "attempts": 4, "timeout_s": 90}
+    result, fleet = run([step], store=store, fleet_cls=LoggingFleet)
+    rec = result.records("octopus_grasp")[0]
+    m = rec.measured
+    assert rec.status == "failure" and rec.attempts == 1  # one step attempt; the retries are the grasp's
+    assert [a["f1_n"] for a in m["attempts"]] == [20.0, 10.0, 5.0] == m["f1_candidates_n"]
+    assert all(a["outcome"].startswith("no contact") and a["reach_length_m"] > 0.15 for a in m["attempts"])
+    assert "3 grasps missed (F1⁰ = 20, 10, 5 N)" in rec.message
+    holding = [c["setpoint"] for _, c in fleet.sent if c["cable"] == 0 and c["mode"] == "force"]
+    assert [f for f in dict.fromkeys(holding) if f in (5.0, 10.0, 20.0)] == [20.0, 10.0, 5.0]  # 15: packing
+    assert [ph["attempt"] for ph in m["phases"] if ph["phase"] == "packing"] == [1, 2, 3]
+
+    linear = {**step, "c0": 12.0, "c1": 0.0, "c2": 0.0}
+    result, _ = run([linear], store=store)
+    m = result.records("octopus_grasp")[0].measured
+    assert [a["f1_n"] for a in m["attempts"]] == [12.0] == m["f1_candidates_n"]
 
 
 class PauseDuring:

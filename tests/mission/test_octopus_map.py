@@ -37,6 +37,19 @@ def test_a_miss_votes_against_its_f1_and_an_untried_f1_says_nothing() -> None:
     assert MapRule((grasped_15_only_tried, missed_5_grasped_15), "t").f1_n(p, a, 0.05) == 15.0
 
 
+def test_after_a_miss_the_next_f1_is_the_next_best_the_map_says_grasped_here() -> None:
+    """The choices: the best vote first, then every other F1⁰ with a positive vote (one that grasped
+    around here more than it missed), best first; an F1⁰ that only missed here is never tried."""
+    x, y = 0.20, 0.10
+    p, a = math.hypot(x, y), math.atan2(y, x)
+    rule = MapRule((MapPoint(0.05, x, y, (20.0, 25.0), (15.0, 20.0, 25.0)),
+                    MapPoint(0.05, x + 0.01, y, (25.0, 10.0), (10.0, 15.0, 20.0, 25.0))), "t")
+    assert rule.choices_f1_n(p, a, 0.05) == (25.0, 10.0, 20.0)  # votes 25 N 1.85, 10 N 0.85, 20 N 0.15
+    assert rule.f1_n(p, a, 0.05) == 25.0
+    only_missed = MapRule((MapPoint(0.05, x, y, (), (5.0, 15.0)),), "t")
+    assert only_missed.choices_f1_n(p, a, 0.05) == (15.0,)  # a best is still given (the step decides)
+
+
 def test_an_object_takes_the_map_of_the_nearest_size_in_log_scale_and_the_middle_one_unknown() -> None:
     rule = _rule((0.025, 0.2, 0.1, (5.0,)), (0.05, 0.2, 0.1, (10.0,)), (0.1, 0.2, 0.1, (15.0,)))
     p, a = math.hypot(0.2, 0.1), math.atan2(0.1, 0.2)

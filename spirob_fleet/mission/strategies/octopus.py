@@ -13,6 +13,12 @@ Phases and cable modes (hold = the holding cable, reach = the reaching cable):
             towards the base), then transfer_length_m more, then reach force grasp_tension_n;
   holding:  the reaching cable must keep its tension and length over a HOLD_CHECK_S window (if it is
             still closing with the object, up to HOLD_SETTLE_MAX_S more for a still window).
+With the graspable-area map's F1⁰ rule (octopus_map.py), a grasp the cables say missed (no contact
+within max_reach_length_m, no grasp tension, tension lost, slipping, or the reaching cable as curled
+as the empty grasp) is tried again, up to the step's `attempts`: the arm packs and reaches with the
+next F1⁰ the map says grasped around the object. Near the map's edges one F1⁰ is not enough: at the
+far edge 15 N wraps past what 5–10 N hold, along the upper edge higher F1⁰ reach what 15 N misses.
+The linear rule gives one F1⁰, and nothing says which other one would grasp: it tries once.
 Success means held. On hardware the cables decide it: the reaching cable kept its tension, did not
 creep, and stopped short of where the calibration's empty grasp stopped. In simulation the scene
 must also say held (`grasp_held`: the arm's contact force on the object over the hold check, and
@@ -67,6 +73,12 @@ EMPTY_GRASP_MARGIN_M = 0.01
 """A grasp whose reaching cable ends within this of the calibrated empty grasp's length holds nothing."""
 HOLD_TENSION_FRACTION = 0.8
 """The reaching cable must keep this fraction of the grasp tension during the hold check."""
+STEP_KEYS = frozenset(
+    ("target_p_m", "target_alpha_rad", "c0", "c1", "c2", "coefficients_from", "f1_rule", "threshold_from",
+     "peak_tension_n", "phases", "attempts", "f1_candidates_n", "grasp_attempts")
+)
+"""`measured` entries of the whole step; the others describe one attempt (a missed one's move into its
+entry of `attempts`)."""
 
 
 class Phase(StrEnum):
@@ -95,12 +107,13 @@ class OctopusGraspBehaviour(Behaviour):
         self.coeffs = rule.coefficients(step, calibration)
         f1_map = rule.f1_map(step, calibration)
         p, alpha, position = rule.target_polar(ctx, self.device, step.target)
-        if f1_map is None:
-            self.f1_n = self.coeffs.f1_n(p, alpha)
+        if f1_map is None:  # one F1⁰: nothing says which other one would grasp
+            self.f1_candidates_n: tuple[float, ...] = (self.coeffs.f1_n(p, alpha),)
             rule_from = f"linear ({self.coeffs.source})"
         else:
-            self.f1_n = f1_map.f1_n(p, alpha, step.object_size_m)
+            self.f1_candidates_n = f1_map.choices_f1_n(p, alpha, step.object_size_m)
             rule_from = f"map ({f1_map.source}; {f1_map.nearest_size_m(step.object_size_m) * 1000:g} mm)"
+        self.f1_n = self.f1_candidates_n[0]
         self.contact_threshold_a = self.threshold.at(self.f1_n, 0.0)
         self.pack_n = step.pack_tension_n or DEFAULT_PACK_TENSION_N
         self.speed = step.reach_speed_m_s or DEFAULT_REACH_SPEED_M_S
@@ -120,6 +133,8 @@ class OctopusGraspBehaviour(Behaviour):
             threshold_from=self.threshold.source,
             peak_tension_n={},
             phases=[],
+            attempts=[],
+            f1_candidates_n=list(self.f1_candidates_n[: step.attempts]),
         )
         self._recent: list[bool] = []
         self._peak_current = 0.0
@@ -137,7 +152,11 @@ class OctopusGraspBehaviour(Behaviour):
         if not keep_origin:  # pulls are counted from the phase's start (a re-reach keeps the first one's)
             state = ctx.fleet.state(self.device)
             self.phase_start_length_m = state.cables[self.reach].length_m
-        self.measured["phases"].append({"phase": phase.value, "t_s": now - self.started_s})
+        attempt = len(self.measured["attempts"]) + 1
+        self.measured["phases"].append(
+            {"phase": phase.value, "t_s": now - self.started_s, "attempt": attempt}
+        )
+        self.measured["grasp_attempts"] = attempt
         ctx.progress(f"{self.record.path} octopus_grasp: {phase.value}")
         self._send(ctx)
 
@@ -187,6 +206,36 @@ class OctopusGraspBehaviour(Behaviour):
     def _wrap_hold_n(self, ctx: MissionContext) -> float:
         k = min(1.0, (ctx.now_s() - self.phase_started_s) / self.step.wrap_time_s)
         return self.f1_n * (1.0 - k)
+
+    def _missed(self, ctx: MissionContext, message: str, **measured: Any) -> Status:
+        """A miss the cables tell: pack again and reach with the next F1⁰; fail when none is left."""
+        self.measured.update(measured)
+        self.measured[f"{self.phase.value}_s"] = ctx.now_s() - self.phase_started_s
+        attempts = self.measured["attempts"]
+        entry = {"f1_n": self.f1_n, "outcome": message}
+        entry.update({k: self.measured.pop(k) for k in list(self.measured) if k not in STEP_KEYS})
+        attempts.append(entry)
+        left = self.f1_candidates_n[len(attempts) : self.step.attempts]
+        if not left:
+            # the last attempt's figures stay where a single attempt's are
+            self.measured.update({k: v for k, v in entry.items() if k != "outcome"})
+            if len(attempts) == 1:
+                return self.fail(message)
+            tried = ", ".join(f"{a['f1_n']:g}" for a in attempts)
+            return self.fail(f"{len(attempts)} grasps missed (F1⁰ = {tried} N); the last: {message}")
+        ctx.progress(
+            f"{self.record.path} octopus_grasp: missed at F1⁰ = {self.f1_n:g} N ({message}); "
+            f"packing to reach again at {left[0]:g} N"
+        )
+        self.f1_n = left[0]
+        self.contact_threshold_a = self.threshold.at(self.f1_n, 0.0)
+        self.measured.update(f1_n=self.f1_n, contact_threshold_a=self.contact_threshold_a)
+        self._recent, self._peak_current, self._peak_rise = [], 0.0, 0.0
+        self._rise = rule.RiseTracker()
+        self.scene.restart()
+        self.phase = None
+        self._enter(ctx, Phase.PACKING)
+        return Status.RUNNING
 
     # --- ticks -----------------------------------------------------------------------------------
     def update(self, ctx: MissionContext) -> Status:
@@ -239,7 +288,8 @@ class OctopusGraspBehaviour(Behaviour):
             self._enter(ctx, Phase.WRAPPING)
             return Status.RUNNING
         if pulled_m > self.max_reach:
-            return self.fail(
+            return self._missed(
+                ctx,
                 f"no contact after pulling the reaching cable {pulled_m * 100:.1f} cm (max_reach_length_m): "
                 f"its current peaked at {self._peak_current:.3f} A, never over the threshold "
                 f"(at the end {limit_a:.3f} A) — the object is out of reach, or F1⁰ = {self.f1_n:.1f} N "
@@ -271,7 +321,8 @@ class OctopusGraspBehaviour(Behaviour):
             self._enter(ctx, Phase.TRANSFER if self.step.transfer_length_m > 0 else Phase.HOLDING)
             return Status.RUNNING
         if pulled_m > MAX_GRASP_PULL_M:
-            return self.fail(
+            return self._missed(
+                ctx,
                 f"pulled the reaching cable {pulled_m * 100:.1f} cm without reaching the grasp tension "
                 f"{self.grasp_n:g} N (at {reach.tension_n:.1f} N): nothing is in the grasp",
                 grasp_pull_m=pulled_m,
@@ -306,23 +357,27 @@ class OctopusGraspBehaviour(Behaviour):
         )
         self.measured.update(self.scene.outcome(ctx, self.started_s))
         if mean_n < HOLD_TENSION_FRACTION * self.grasp_n:
-            return self.fail(
+            return self._missed(
+                ctx,
                 f"grasp lost: reaching-cable tension {mean_n:.1f} N under "
                 f"{HOLD_TENSION_FRACTION:.0%} of {self.grasp_n:g} N"
             )
         if self.empty_grasp_m is not None and reach.length_m < self.empty_grasp_m + EMPTY_GRASP_MARGIN_M:
-            return self.fail(
+            return self._missed(
+                ctx,
                 f"nothing in the grasp: the reaching cable is at {reach.length_m * 100:.1f} cm, "
                 f"as curled as the calibrated empty grasp ({self.empty_grasp_m * 100:.1f} cm)",
                 empty_grasp_length_m=self.empty_grasp_m,
             )
         if drift > HOLD_DRIFT_M:
-            return self.fail(
+            return self._missed(
+                ctx,
                 f"grasp slipping: the reaching cable crept {drift * 1000:.0f} mm in "
                 f"{HOLD_CHECK_S:g} s at {mean_n:.1f} N"
             )
         held = self.measured.get("grasp_held")
-        if held is False:  # simulation: the cables look fine, but the scene says the object is not held
+        if held is False:  # simulation: the cables look fine, but the scene says the object is not held;
+            # not tried again: on hardware nothing would tell this grasp from a held one
             m = self.measured
             return self.fail(
                 f"the cables say grasped ({mean_n:.1f} N, drift {drift * 1000:.1f} mm) but the scene says "

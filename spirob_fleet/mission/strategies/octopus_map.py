@@ -98,8 +98,15 @@ class MapRule:
 
     def f1_n(self, p_m: float, alpha_rad: float, size_m: float | None = None) -> float:
         """The F1⁰ with the highest vote at (p, α); ties go to the higher F1⁰ (the arm stays tighter)."""
+        return self.choices_f1_n(p_m, alpha_rad, size_m)[0]
+
+    def choices_f1_n(self, p_m: float, alpha_rad: float, size_m: float | None = None) -> tuple[float, ...]:
+        """The F1⁰ to try at (p, α), in order: the best vote first (ties: the higher F1⁰), then every
+        other F1⁰ the map says grasped around here (a positive vote), best first. A grasp the cables say
+        missed tries the next one."""
         votes = self.scores(p_m * math.cos(alpha_rad), p_m * math.sin(alpha_rad), size_m)
-        return max(votes, key=lambda f: (round(votes[f], 9), f))
+        ranked = sorted(votes, key=lambda f: (round(votes[f], 9), f), reverse=True)
+        return (ranked[0], *(f for f in ranked[1:] if votes[f] > 0))
 
     def to_calibration(self) -> dict[str, Any]:
         """The calibration-store form."""

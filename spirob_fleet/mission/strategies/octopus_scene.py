@@ -64,6 +64,11 @@ class SceneWatch:
         if str(phase) == "holding":
             self.hold_forces.append(force)
 
+    def restart(self) -> None:
+        """A new attempt at the same object: its first touch and hold check start over."""
+        self.first_touch_s = None
+        self.hold_forces = []
+
     def touch(self, origin_s: float) -> dict[str, Any]:
         """When the scene first saw the arm touch the object (from `origin_s`); empty on hardware."""
         if self.name is None:
