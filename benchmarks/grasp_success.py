@@ -198,11 +198,11 @@ def _sibling(name: str) -> Any:
 
 
 def calibrate(
-    store_dir: str, margin: float | None = None, f1_range_n: tuple[float, float] | None = None
+    store_dir: str, margin: float | None = None, f1_values_n: list[float] | None = None
 ) -> dict[str, Any]:
     """Run the calibrate_contact mission once (nothing in the scene); return the stored calibration.
-    Its runs hold F1⁰ over `f1_range_n`, else over what the store's F1⁰ rule can choose (a map
-    stored first: the map's F1⁰)."""
+    Its runs hold each of `f1_values_n`, else what the store's F1⁰ rule can choose (a map stored
+    first: each of the map's F1⁰)."""
     from spirob_fleet.mission.calibration import CalibrationStore
     from spirob_fleet.mission.engine import MissionEngine
     from spirob_fleet.mission.local import LocalFleet
@@ -213,8 +213,8 @@ def calibrate(
     update: dict[str, Any] = {}
     if margin is not None:
         update["margin"] = margin
-    if f1_range_n is not None:
-        update["f1_range_n"] = f1_range_n
+    if f1_values_n is not None:
+        update["f1_values_n"] = f1_values_n
     if update:
         steps = [s.model_copy(update=update) if s.type == "calibrate_contact" else s for s in spec.steps]
         spec = spec.model_copy(update={"steps": steps})
@@ -319,6 +319,18 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
         "missed_f1_n": [a["f1_n"] for a in m.get("attempts", [])],
         "wall_s": time.perf_counter() - t0,
     }
+
+
+EARLY_TOUCH_S = 0.005
+"""A contact the step felt this much before the scene's first touch of the object (half a control tick
+of 10 ms) was felt in thin air."""
+
+
+def touched_before_the_object(result: dict[str, Any]) -> bool:
+    """Whether the trial's (last) reach felt contact before the arm touched the object, or without it."""
+    m = result.get("measured") or {}
+    felt, touched = m.get("contact_time_s"), m.get("scene_first_touch_s")
+    return felt is not None and (touched is None or felt < touched - EARLY_TOUCH_S)
 
 
 def _key(job: dict[str, Any]) -> dict[str, Any]:
@@ -507,10 +519,15 @@ def main(argv: list[str] | None = None) -> int:
     goal = 0.80 if args.free else 0.95  # issue #13: >= 95 % fixed, >= 80 % free
     print(gr.summary_table(results) if draw else table(results, args.positions))
     first = sum(r["success"] and (r.get("grasp_attempts") or 1) == 1 for r in results)
+    early = [r for r in results if touched_before_the_object(r)]
     print(
         f"success rate {rate:.1%} ({sum(r['success'] for r in results)}/{len(results)}; "
         f"goal ≥ {goal:.0%}, paper 94.4 %); at the first grasp attempt {first}/{len(results)}"
         f"; {wall:.0f} s wall on a loaded 2-core machine"
+    )
+    print(
+        f"contact felt before the arm touched the object (a touch in thin air): {len(early)} trials"
+        + (f", {sum(r['success'] for r in early)} of them grasped" if early else "")
     )
     summary = {
         "benchmark": "grasp_success",
@@ -518,6 +535,7 @@ def main(argv: list[str] | None = None) -> int:
         "trials": len(results),
         "successes": sum(r["success"] for r in results),
         "successes_at_first_attempt": first,
+        "contact_before_touch": len(early),
         "goal": goal,
         "paper_rate": 0.944,
         "objects": "random" if draw else args.objects,

@@ -57,7 +57,11 @@ DEFAULT_SIZES_M = (0.025, 0.05, 0.1)
 """The paper's Figure 3C cylinders. grasp_success.py --random draws 20–110 mm and takes a size outside
 the mapped range from the nearest map (20–25 mm: the 25 mm one; 100–110 mm: the 100 mm one);
 `--add --sizes 0.02 0.11` maps the range's ends into the same map, so that no draw extrapolates."""
-DEFAULT_F1_N = (5.0, 10.0, 15.0)
+DEFAULT_F1_N = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0)
+"""The holding tensions tried, up to the grasp's own tension (octopus_grasp's 30 N; a GM6020 at its 3 A
+on a 15 mm-radius spool pulls 0.741 N·m/A × 3 A / 0.015 m ≈ 148 N, the device file's limit is 100 N).
+A 5–15 N sweep (ec3ff19) left out the points near the base and along the
+upper edge that only 20–30 N grasp: 66 of the 174 grasped points of the 5–30 N map."""
 
 
 def load_grasp_success() -> Any:
@@ -277,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"envelope: {len(envelope['alpha_deg'])} bins, furthest {max(envelope['radius_m']):.3f} m")
     cells = _cells()
     with tempfile.TemporaryDirectory(prefix="area_cal_") as store, gs.ArmAtRest() as rest:
-        cal = gs.calibrate(store, f1_range_n=(min(args.f1), max(args.f1)))  # the runs cover the sweep
+        cal = gs.calibrate(store, f1_values_n=list(args.f1))  # the runs hold each F1⁰ of the sweep
         coarse = {
             size: [c for c in grid_points(envelope, args.grid_m, size / 2) if c[0] ** 2 + c[1] ** 2 > 0]
             for size in args.sizes

@@ -7,7 +7,8 @@
 # use the device's calibration store instead (calibration/planar_arm.json, written by
 # missions/calibrate_contact.yaml): a threshold per pull and F1⁰, more sensitive and safer.
 # Over the arm's whole graspable area, F1⁰ is better read from its Figure 3C map than from the
-# linear rule (15 N grasps most of the map; 5 and 10 N add a few points, mostly at its far edge):
+# linear rule (15 N in the middle of the map, 20–30 N towards the base and its upper edge, 5–10 N at
+# its far edge), and with a map a grasp the cables say missed is tried again at the next F1⁰ it gives:
 # store the map in the calibration with `python benchmarks/graspable_area.py --save-calibration calibration --no-run`
 # and give the step the object's size (`object_size_m`, as a camera estimates it).
 name: octopus_grasp

@@ -257,6 +257,9 @@ class CalibrateContactStep(StepBase):
     f1_range_n: tuple[Force, Force] | None = None
     """The lowest and highest F1⁰ the runs hold (spread evenly); None: those the device's F1⁰ rule
     can choose (its map's, else the target's F1⁰ ± 4 N)."""
+    f1_values_n: list[Force] | None = Field(None, min_length=1)
+    """The F1⁰ the runs hold, each at least once (the grasps' own: between two of them the no-contact
+    current is not the interpolation of theirs); instead of f1_range_n. None: the map's, if any."""
     hold_cable: str | int = 0
     reach_cable: str | int = 1
 
@@ -264,6 +267,10 @@ class CalibrateContactStep(StepBase):
     def _range_in_order(self) -> CalibrateContactStep:
         if self.f1_range_n is not None and not 0 < self.f1_range_n[0] <= self.f1_range_n[1]:
             raise ValueError(f"f1_range_n {list(self.f1_range_n)}: give [low, high] with 0 < low <= high")
+        if self.f1_range_n is not None and self.f1_values_n is not None:
+            raise ValueError("give f1_range_n (spread evenly) or f1_values_n (these F1⁰), not both")
+        if self.f1_values_n is not None and min(self.f1_values_n) <= 0:
+            raise ValueError(f"f1_values_n {self.f1_values_n}: every F1⁰ must be above 0 N")
         return self
 
 

@@ -58,6 +58,18 @@ def test_each_seed_of_random_trials_has_its_own_result_file(bench) -> None:
     assert gs.default_out(None, False).name == "grasp_success.json"
 
 
+def test_a_contact_felt_before_the_scene_saw_a_touch_is_counted_as_in_thin_air(bench) -> None:
+    """The benchmark names the grasps that began with a touch in thin air (the map's 20 N near the base
+    did, with a calibration between its F1⁰): felt more than half a tick before the first touch, or
+    with no touch at all."""
+    felt = bench[0].touched_before_the_object
+    assert felt({"measured": {"contact_time_s": 9.39, "scene_first_touch_s": 9.61}})
+    assert felt({"measured": {"contact_time_s": 9.39, "scene_first_touch_s": None}})
+    assert not felt({"measured": {"contact_time_s": 7.40, "scene_first_touch_s": 7.39}})
+    assert not felt({"measured": {"contact_time_s": None, "scene_first_touch_s": 7.39}})
+    assert not felt({"reason": "SceneError: …"})  # a trial that could not start measured nothing
+
+
 def test_positions_outside_the_area_are_refused_before_the_run(bench) -> None:
     gs, ga, gr, area = bench
     objects = [("cylinder:0.05", gs.object_spec("cylinder:0.05", True))]

@@ -24,6 +24,7 @@ from spirob_fleet.mission.strategies.octopus_rule import (
     Threshold,
     fit_coefficients,
     fit_coefficients_to_sweep,
+    fit_threshold_line,
 )
 from tests.mission.conftest import DEVICES, mission
 
@@ -362,6 +363,16 @@ def test_profile_threshold_follows_the_pull_and_the_holding_tension() -> None:
     assert Threshold(0.3, 0.01, 10.0, "x").at(12.0, 0.07) == pytest.approx(0.32)
 
 
+def test_calibration_runs_at_the_same_f1_count_as_one_with_their_largest_current() -> None:
+    """The calibration goes round the map's F1⁰ more than once: two runs at 10 N make one profile row,
+    the larger current at each pull (each run's current differs where the unloaded arm jumps)."""
+    t = fit_threshold_line([5.0, 10.0, 10.0], [0.2, 0.4, 0.5], 1.0,
+                           [(0.1, 0.2), (0.3, 0.5), (0.4, 0.3)])
+    assert t.profile_f1_n == (5.0, 10.0) and t.profile_current_a == ((0.1, 0.2), (0.4, 0.5))
+    assert t.at(10.0, 0.0) == pytest.approx(0.4 + 0.02) and t.at(10.0, 0.005) == pytest.approx(0.5 + 0.02)
+    assert t.at(7.5, 0.0) == pytest.approx(0.25 + 0.02)  # halfway, between distinct F1⁰ only
+
+
 def test_the_coverage_fit_puts_f1_inside_each_successful_range() -> None:
     tried = [4.0, 8.0, 12.0, 16.0]
     rows = [(0.3, 0.1, tried, [4.0, 8.0]), (0.3, 0.5, tried, [12.0, 16.0]), (0.3, 0.3, tried, [8.0, 12.0])]
@@ -442,7 +453,7 @@ def test_calibrated_over_the_maps_f1_a_low_f1_reach_sees_no_touch_in_thin_air(tm
     result, _ = run([{**CALIBRATE, "runs": 3}], store=store)
     assert result.outcome == "success", result.reason
     rec = result.records("calibrate_contact")[0]
-    assert rec.measured["f1_n"] == [5.0, 10.0, 15.0] and "map" in rec.measured["f1_from"]
+    assert rec.measured["f1_n"] == [5.0, 15.0, 5.0] and "map" in rec.measured["f1_from"]  # each, then again
     step = {k: v for k, v in GRASP.items() if k != "contact_current_a"}
     reach = {**step, "target": {"p_m": 0.25, "alpha_rad": 0.2}, "c0": 5.0, "c1": 0.0, "c2": 0.0}
     result, _ = run([reach], store=store)
@@ -454,6 +465,10 @@ def test_calibrated_over_the_maps_f1_a_low_f1_reach_sees_no_touch_in_thin_air(tm
 def test_a_calibration_range_given_in_the_step_is_checked() -> None:
     with pytest.raises(ValueError, match="f1_range_n"):
         mission({**CALIBRATE, "f1_range_n": [15.0, 5.0]})
+    with pytest.raises(ValueError, match="not both"):
+        mission({**CALIBRATE, "f1_range_n": [5.0, 15.0], "f1_values_n": [5.0, 20.0]})
+    with pytest.raises(ValueError, match="above 0 N"):
+        mission({**CALIBRATE, "f1_values_n": [0.0, 20.0]})
 
 
 def rec_message(result: Any) -> str:

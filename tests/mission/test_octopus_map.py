@@ -68,15 +68,18 @@ def test_the_calibration_form_round_trips_and_a_broken_one_is_a_typed_error() ->
         MapRule.from_calibration({"points": [[0.05, 0.2, 0.1, []]]})
 
 
-def test_on_the_committed_map_the_rule_falls_at_the_far_edge_where_15_n_lets_the_object_slip() -> None:
-    """The reason for the map rule on the map re-measured on ec3ff19: 15 N in the middle and near the
-    base (the old map's near-base 5 N band came from false touches and is gone), less at the far
-    edge, where at 15 N the object slips out of the wrap: 5 N for 25 mm, 10 N for 50 and 100 mm."""
+def test_on_the_committed_map_the_rule_rises_towards_the_base_and_falls_at_the_far_edge() -> None:
+    """The reason for the map rule on the committed 5–30 N map: 15 N in the middle, 30 N near the base
+    and high up (points a 5–15 N sweep never grasped), less at the far edge, where at 15 N the object
+    slips out of the wrap: 5 N for 25 mm, 10 N for 50 and 100 mm: the paper's intuition, a larger F1⁰
+    the nearer and the higher the object."""
     area = json.loads(AREA.read_text())
     rule = MapRule.from_area_points(area["points"], "committed map")
     near, middle = rule.f1_n(0.16, math.radians(30), 0.05), rule.f1_n(0.29, math.radians(15), 0.05)
+    high = rule.f1_n(0.20, math.radians(45), 0.05)
     far_small = rule.f1_n(0.405, math.radians(6), 0.025)
     far_middle = rule.f1_n(0.3925, math.radians(9.16), 0.05)
     far_large = rule.f1_n(0.3558, math.radians(18.43), 0.1)
-    assert (near, middle) == (15.0, 15.0)
+    assert (near, middle, high) == (30.0, 15.0, 30.0)
     assert (far_small, far_middle, far_large) == (5.0, 10.0, 10.0)
+    assert rule.choices_f1_n(0.20, math.radians(45), 0.05)[1:] == (25.0, 20.0)  # the runners-up

@@ -8,9 +8,10 @@ Each run relaxes the arm (RELAX_S), packs it, and reaches as the octopus grasp d
 in force mode at F1⁰, reaching cable pulled at constant speed) until the reaching cable has been
 pulled the grasp's max reach length, recording the largest |current| of the reaching motor (after
 the same start blanking as the grasp). The runs' F1⁰ cover the holding tensions grasps will use,
-spread evenly over the step's `f1_range_n`; without it, over every F1⁰ the device's graspable-area
-map (octopus_map.py, in its calibration) can choose; without a map, over the target's F1⁰ ±
-F1_SPREAD_N.
+spread evenly over the step's `f1_range_n`, or each of its `f1_values_n`; without them, each F1⁰
+the device's graspable-area map (octopus_map.py, in its calibration) can choose, at least once
+(`runs` more go round them again; runs at one F1⁰ count as one, their largest current at each pull);
+without a map, spread over the target's F1⁰ ± F1_SPREAD_N.
 Threshold = margin × the largest no-contact current (one F1⁰), or margin × a line through the
 largest currents in F1⁰ (several), shifted up to cover every run. The threshold goes into
 ctx.variables (for later steps of the same mission) and the device's calibration store.
@@ -52,14 +53,24 @@ class CalibrateContactBehaviour(Behaviour):
         if step.f1_range_n is not None:
             low, high = (float(f) for f in step.f1_range_n)
             self.f1s_from = "the step's f1_range_n"
-        elif f1_map is not None:
-            low, high = f1_map.f1_range_n()
-            self.f1s_from = f"the map's F1⁰ range ({f1_map.source})"
         else:
             centre = coeffs.f1_n(p, alpha)
             low, high = max(rule.F1_MIN_N, centre - F1_SPREAD_N), centre + F1_SPREAD_N
             self.f1s_from = f"the target's F1⁰ ± {F1_SPREAD_N:g} N ({coeffs.source})"
-        if step.runs == 1:
+        # the F1⁰ the grasps will hold, each at least once: between two of them the no-contact current
+        # is not the interpolation of theirs (a 5-30 N map calibrated at 9 F1⁰ spread evenly "touched"
+        # in thin air in 12 of 15 reaches at 20 N, between its runs at 17.5 and 20.6 N)
+        values: tuple[float, ...] | None = None
+        if step.f1_values_n is not None:
+            values = tuple(sorted({float(f) for f in step.f1_values_n}))
+            self.f1s_from = "the step's f1_values_n"
+        elif step.f1_range_n is None and f1_map is not None:
+            values = f1_map.f1_values_n()
+            self.f1s_from = f"each F1⁰ of the map ({f1_map.source})"
+        if values is not None:
+            self.f1s = [values[k % len(values)] for k in range(max(step.runs, len(values)))]
+            self.f1s_from += ", then again from the lowest" if len(self.f1s) > len(values) else ""
+        elif step.runs == 1:
             self.f1s = [(low + high) / 2]
         else:
             self.f1s = [low + (high - low) * k / (step.runs - 1) for k in range(step.runs)]
@@ -68,7 +79,7 @@ class CalibrateContactBehaviour(Behaviour):
         self.rise_profiles: list[list[float]] = []
         self.run = 0
         self.measured.update(
-            runs=step.runs,
+            runs=len(self.f1s),
             margin=step.margin,
             f1_n=self.f1s,
             f1_from=self.f1s_from,
@@ -120,7 +131,7 @@ class CalibrateContactBehaviour(Behaviour):
         in_phase_s = ctx.now_s() - self.phase_started_s
         if self.phase == "relax":
             if in_phase_s >= RELAX_S:
-                self._begin(ctx, "empty_grasp" if self.run >= self.step.runs else "packing")
+                self._begin(ctx, "empty_grasp" if self.run >= len(self.f1s) else "packing")
         elif self.phase == "empty_grasp":
             pulled_m = self.start_length_m - reach.length_m
             if reach.tension_n >= grasp.DEFAULT_GRASP_TENSION_N or pulled_m > 2 * grasp.MAX_GRASP_PULL_M:
@@ -145,7 +156,7 @@ class CalibrateContactBehaviour(Behaviour):
                 self.profiles.append(rule.profile_bins(*self._samples, grasp.DEFAULT_MAX_REACH_LENGTH_M))
                 self.rise_profiles.append(rule.profile_bins(*self._rises, grasp.DEFAULT_MAX_REACH_LENGTH_M))
                 ctx.progress(
-                    f"{self.record.path} calibrate_contact: run {self.run + 1}/{self.step.runs} "
+                    f"{self.record.path} calibrate_contact: run {self.run + 1}/{len(self.f1s)} "
                     f"F1⁰ = {self.f1s[self.run]:.1f} N, largest current {self._peak:.3f} A"
                 )
                 self.run += 1

@@ -322,10 +322,14 @@ def fit_threshold_line(
     peak = np.asarray(peak_current_a, float)
     extra: dict[str, Any] = {}
     if profiles:
+        by_f1: dict[float, np.ndarray] = {}  # runs at the same F1⁰: the largest current at each pull
+        for f, row in zip(f1, profiles, strict=True):
+            key = round(float(f), 6)
+            by_f1[key] = np.maximum(by_f1[key], row) if key in by_f1 else np.asarray(row, float)
         extra = {
             "profile_reach_m": tuple(PROFILE_BIN_M * k for k in range(len(profiles[0]))),
-            "profile_f1_n": tuple(float(v) for v in f1),
-            "profile_current_a": tuple(tuple(r) for r in profiles),
+            "profile_f1_n": tuple(by_f1),
+            "profile_current_a": tuple(tuple(float(v) for v in r) for r in by_f1.values()),
         }
     if rise_profiles:
         extra["rise_profile_a"] = tuple(tuple(float(v) for v in row) for row in rise_profiles)
