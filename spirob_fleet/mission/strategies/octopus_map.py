@@ -3,8 +3,9 @@
 `benchmarks/graspable_area.py` tries F1⁰ = 5, 10, … 30 N at every point of a grid over the planar
 arm's workspace, for 25, 50 and 100 mm cylinders, and records which F1⁰ grasped. On the committed
 map (benchmarks/results/graspable_area.json: the arm resting on its table, the contact calibrated at
-each F1⁰ of the sweep), 174 of 239 tried points grasp: the vote below picks 15 N over most of the middle (88 points), 25–30 N
-towards the base and along the upper edge (80; 66 points grasp only at 20 N or more, the area the
+each F1⁰ of the sweep), 174 of 239 tried points grasp: the vote below picks 15 N over most of the
+middle (88 points), 25–30 N towards the base and along the upper edge (80; 66 points grasp only at
+20 N or more, the area the
 5–15 N sweep of ec3ff19 did not have: 300 / 325 / 250 cm² against 206 / 200 / 162), and 5–10 N at
 the far edge (6), where at 15 N the object slips out of the wrap (the reaching cable ends as curled
 as an empty grasp). That is the paper's intuition for its linear rule — a larger F1⁰ the nearer and
