@@ -1,20 +1,19 @@
 """The F1⁰ rule read from the graspable-area map (Figure 3C), where the paper's linear rule cannot fit.
 
-`benchmarks/graspable_area.py` tries F1⁰ = 5, 10, … 30 N at every point of a grid over the planar
-arm's workspace, for 25, 50 and 100 mm cylinders, and records which F1⁰ grasped. On the committed
-map (benchmarks/results/graspable_area.json: the arm resting on its table, the contact calibrated at
-each F1⁰ of the sweep), 174 of 239 tried points grasp: the vote below picks 15 N over most of the
-middle (88 points), 25–30 N towards the base and along the upper edge (80; 66 points grasp only at
-20 N or more, the area the
-5–15 N sweep of ec3ff19 did not have: 300 / 325 / 250 cm² against 206 / 200 / 162), and 5–10 N at
-the far edge (6), where at 15 N the object slips out of the wrap (the reaching cable ends as curled
-as an empty grasp). That is the paper's intuition for its linear rule — a larger F1⁰ the nearer and
-the higher the object — but not a plane: the map's own vote covers it. Near the edges a point's
+`benchmarks/graspable_area.py` tries F1⁰ = 5, 10, … 30 N at every point of a grid over the planar arm's
+workspace, for 25, 50 and 100 mm cylinders, and records which F1⁰ grasped. On the committed map
+(benchmarks/results/graspable_area.json: the arm resting on its table, the contact calibrated at each
+F1⁰ of the sweep), 174 of 239 tried points grasp: the vote below picks 15 N over most of the middle (88
+points), 25–30 N towards the base and along the upper edge (80; 66 points grasp only at 20 N or more,
+the area the 5–15 N sweep of ec3ff19 did not have: 300 / 325 / 250 cm² against 206 / 200 / 162), and
+5–10 N at the far edge (6), where at 15 N the object slips out of the wrap (the reaching cable ends as
+curled as an empty grasp). That is the paper's intuition for its linear rule — a larger F1⁰ the nearer
+and the higher the object — but not a plane: the map's own vote covers it. Near the edges a point's
 neighbours grasp at different F1⁰, so `choices_f1_n` also gives the runners-up, which octopus_grasp
 tries after a miss. (Maps made with a calibration whose runs fell between the sweep's F1⁰ had bands
-grasped only after a touch in thin air: the no-contact current jumps at a pull that differs from one
-F1⁰ to the next, and the interpolated threshold missed it — d8a84a2's near-base 5 N band, and 20 N
-near the base on a first 5–30 N map, 12 of 15 of its random reaches there.)
+grasped only after a touch in thin air: the no-contact current jumps at a pull that differs from one F1⁰
+to the next, and the interpolated threshold missed it — d8a84a2's near-base 5 N band, and 20 N near the
+base on a first 5–30 N map, 12 of 15 of its random reaches there.)
 
 `MapRule` gives, for an object of a given size at (p, α), the F1⁰ the mapped points around it
 vote for: at every point of the nearest mapped size (in log size), each F1⁰ tried there scores
