@@ -462,6 +462,22 @@ def test_calibrated_over_the_maps_f1_a_low_f1_reach_sees_no_touch_in_thin_air(tm
     assert "no contact after pulling the reaching cable 16.0 cm" in grasp.message, grasp.message
 
 
+def test_the_calibration_runs_hold_the_given_f1_each_at_least_once_else_spread_over_the_range() -> None:
+    from types import SimpleNamespace
+
+    from spirob_fleet.mission.strategies.octopus_calibrate import run_f1s
+
+    coeffs = Coefficients(12.0, 0.0, 0.0, "x")
+    step = SimpleNamespace(runs=4, f1_values_n=[30.0, 10.0, 20.0], f1_range_n=None)
+    assert run_f1s(step, None, coeffs, 0.3, 0.3)[0] == [10.0, 20.0, 30.0, 10.0]
+    step = SimpleNamespace(runs=2, f1_values_n=[30.0, 10.0, 20.0], f1_range_n=None)
+    assert run_f1s(step, None, coeffs, 0.3, 0.3)[0] == [10.0, 20.0, 30.0]  # never fewer than the values
+    step = SimpleNamespace(runs=3, f1_values_n=None, f1_range_n=(5.0, 15.0))
+    assert run_f1s(step, None, coeffs, 0.3, 0.3) == ([5.0, 10.0, 15.0], "the step's f1_range_n")
+    step = SimpleNamespace(runs=3, f1_values_n=None, f1_range_n=None)
+    assert run_f1s(step, None, coeffs, 0.3, 0.3)[0] == [8.0, 12.0, 16.0]  # the target's F1⁰ ± 4 N
+
+
 def test_a_calibration_range_given_in_the_step_is_checked() -> None:
     with pytest.raises(ValueError, match="f1_range_n"):
         mission({**CALIBRATE, "f1_range_n": [15.0, 5.0]})

@@ -50,30 +50,7 @@ class CalibrateContactBehaviour(Behaviour):
         coeffs = rule.coefficients(step, calibration)
         f1_map = rule.f1_map(step, calibration)
         p, alpha, _ = rule.target_polar(ctx, self.device, step.target)
-        if step.f1_range_n is not None:
-            low, high = (float(f) for f in step.f1_range_n)
-            self.f1s_from = "the step's f1_range_n"
-        else:
-            centre = coeffs.f1_n(p, alpha)
-            low, high = max(rule.F1_MIN_N, centre - F1_SPREAD_N), centre + F1_SPREAD_N
-            self.f1s_from = f"the target's F1⁰ ± {F1_SPREAD_N:g} N ({coeffs.source})"
-        # the F1⁰ the grasps will hold, each at least once: between two of them the no-contact current
-        # is not the interpolation of theirs (a 5-30 N map calibrated at 9 F1⁰ spread evenly "touched"
-        # in thin air in 12 of 15 reaches at 20 N, between its runs at 17.5 and 20.6 N)
-        values: tuple[float, ...] | None = None
-        if step.f1_values_n is not None:
-            values = tuple(sorted({float(f) for f in step.f1_values_n}))
-            self.f1s_from = "the step's f1_values_n"
-        elif step.f1_range_n is None and f1_map is not None:
-            values = f1_map.f1_values_n()
-            self.f1s_from = f"each F1⁰ of the map ({f1_map.source})"
-        if values is not None:
-            self.f1s = [values[k % len(values)] for k in range(max(step.runs, len(values)))]
-            self.f1s_from += ", then again from the lowest" if len(self.f1s) > len(values) else ""
-        elif step.runs == 1:
-            self.f1s = [(low + high) / 2]
-        else:
-            self.f1s = [low + (high - low) * k / (step.runs - 1) for k in range(step.runs)]
+        self.f1s, self.f1s_from = run_f1s(step, f1_map, coeffs, p, alpha)
         self.peaks: list[float] = []
         self.profiles: list[list[float]] = []
         self.rise_profiles: list[list[float]] = []
@@ -194,3 +171,30 @@ class CalibrateContactBehaviour(Behaviour):
             empty_grasp_length_m=self.empty_grasp_length_m,
             calibration_file=str(store.path(self.device)),
         )
+
+
+def run_f1s(step: Any, f1_map: Any, coeffs: Any, p_m: float, alpha_rad: float) -> tuple[list[float], str]:
+    """The F1⁰ each calibration run holds, and where they came from (see the module's docstring).
+
+    Given values (the step's f1_values_n, else a map's) are each held at least once: between two of
+    them the no-contact current is not the interpolation of theirs (a 5–30 N map calibrated at 9 F1⁰
+    spread evenly "touched" in thin air in 12 of 15 random reaches at 20 N, between its runs at 17.5
+    and 20.6 N)."""
+    values: tuple[float, ...] | None = None
+    if step.f1_values_n is not None:
+        values, source = tuple(sorted({float(f) for f in step.f1_values_n})), "the step's f1_values_n"
+    elif step.f1_range_n is None and f1_map is not None:
+        values, source = f1_map.f1_values_n(), f"each F1⁰ of the map ({f1_map.source})"
+    if values is not None:
+        f1s = [values[k % len(values)] for k in range(max(step.runs, len(values)))]
+        return f1s, source + (", then again from the lowest" if len(f1s) > len(values) else "")
+    if step.f1_range_n is not None:
+        low, high = (float(f) for f in step.f1_range_n)
+        source = "the step's f1_range_n"
+    else:
+        centre = coeffs.f1_n(p_m, alpha_rad)
+        low, high = max(rule.F1_MIN_N, centre - F1_SPREAD_N), centre + F1_SPREAD_N
+        source = f"the target's F1⁰ ± {F1_SPREAD_N:g} N ({coeffs.source})"
+    if step.runs == 1:
+        return [(low + high) / 2], source
+    return [low + (high - low) * k / (step.runs - 1) for k in range(step.runs)], source
