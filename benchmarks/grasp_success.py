@@ -571,7 +571,7 @@ def fit(args, objects, positions, base, cal, t0) -> int:
     jobs = [
         {
             **base, "name": n, "object": o, "p_m": p, "alpha_rad": a,
-            "step": {**base["step"], "c0": f1, "c1": 0.0, "c2": 0.0, "attempts": 1},  # this F1⁰ alone
+            "step": {**base["step"], "c0": f1, "c1": 0.0, "c2": 0.0},
         }
         for n, o in objects
         for p, a in positions

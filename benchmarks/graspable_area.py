@@ -60,8 +60,8 @@ the mapped range from the nearest map (20–25 mm: the 25 mm one; 100–110 mm: 
 DEFAULT_F1_N = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0)
 """The holding tensions tried, up to the grasp's own tension (octopus_grasp's 30 N; a GM6020 at its 3 A
 on a 15 mm-radius spool pulls 0.741 N·m/A × 3 A / 0.015 m ≈ 148 N, the device file's limit is 100 N).
-A 5–15 N sweep (ec3ff19) left out the points near the base and along the
-upper edge that only 20–30 N grasp: 66 of the 174 grasped points of the 5–30 N map."""
+A 5–15 N sweep (ec3ff19) left out the points near the base and along the upper edge that only
+20–30 N grasp: 66 of the 174 grasped points of the 5–30 N map."""
 
 
 def load_grasp_success() -> Any:
@@ -217,7 +217,7 @@ def try_points(
                 "object": obj,
                 "p_m": math.hypot(x, y),
                 "alpha_rad": math.atan2(y, x),
-                "step": {"c0": f1, "c1": 0.0, "c2": 0.0, "attempts": 1},  # what this F1⁰ does alone
+                "step": {"c0": f1, "c1": 0.0, "c2": 0.0},
                 "xy": (size, x, y),
             }
             for size, x, y, name, obj in todo

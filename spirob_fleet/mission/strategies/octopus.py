@@ -113,8 +113,6 @@ class OctopusGraspBehaviour(Behaviour):
         else:
             self.f1_candidates_n = f1_map.choices_f1_n(p, alpha, step.object_size_m)
             rule_from = f"map ({f1_map.source}; {f1_map.nearest_size_m(step.object_size_m) * 1000:g} mm)"
-        self.f1_n = self.f1_candidates_n[0]
-        self.contact_threshold_a = self.threshold.at(self.f1_n, 0.0)
         self.pack_n = step.pack_tension_n or DEFAULT_PACK_TENSION_N
         self.speed = step.reach_speed_m_s or DEFAULT_REACH_SPEED_M_S
         self.grasp_n = step.grasp_tension_n or DEFAULT_GRASP_TENSION_N
@@ -123,24 +121,29 @@ class OctopusGraspBehaviour(Behaviour):
         self.measured.update(
             target_p_m=p,
             target_alpha_rad=alpha,
-            f1_n=self.f1_n,
             c0=self.coeffs.c0,
             c1=self.coeffs.c1,
             c2=self.coeffs.c2,
             coefficients_from=self.coeffs.source,
             f1_rule=rule_from,
-            contact_threshold_a=self.contact_threshold_a,
             threshold_from=self.threshold.source,
             peak_tension_n={},
             phases=[],
             attempts=[],
             f1_candidates_n=list(self.f1_candidates_n[: step.attempts]),
         )
+        self._reach_with(self.f1_candidates_n[0])
+        self._enter(ctx, Phase.PACKING)
+
+    def _reach_with(self, f1_n: float) -> None:
+        """An attempt's holding tension, its contact threshold, and the contact detection started over."""
+        self.f1_n = f1_n
+        self.contact_threshold_a = self.threshold.at(f1_n, 0.0)
+        self.measured.update(f1_n=f1_n, contact_threshold_a=self.contact_threshold_a)
         self._recent: list[bool] = []
         self._peak_current = 0.0
         self._rise = rule.RiseTracker()
         self._peak_rise = 0.0
-        self._enter(ctx, Phase.PACKING)
 
     # --- phases ----------------------------------------------------------------------------------
     def _enter(self, ctx: MissionContext, phase: Phase, keep_origin: bool = False) -> None:
@@ -227,11 +230,7 @@ class OctopusGraspBehaviour(Behaviour):
             f"{self.record.path} octopus_grasp: missed at F1⁰ = {self.f1_n:g} N ({message}); "
             f"packing to reach again at {left[0]:g} N"
         )
-        self.f1_n = left[0]
-        self.contact_threshold_a = self.threshold.at(self.f1_n, 0.0)
-        self.measured.update(f1_n=self.f1_n, contact_threshold_a=self.contact_threshold_a)
-        self._recent, self._peak_current, self._peak_rise = [], 0.0, 0.0
-        self._rise = rule.RiseTracker()
+        self._reach_with(left[0])
         self.scene.restart()
         self.phase = None
         self._enter(ctx, Phase.PACKING)
