@@ -10,11 +10,15 @@ the hold check and it was not dropped). Every object rests on the table (the arm
 and weighs its volume times its shape's DENSITY_KG_M3 (each with its source). Objects are held in
 place there (fixed), as the paper's were handed by a person to the 2-cable robot; `--free` leaves
 them free on the table (pushed away by a light touch: the harder case the paper's discussion
-mentions, "the SpiRob needs to make contact that exerts a force that may push it away").
+mentions, "the SpiRob needs to make contact that exerts a force that may push it away"). With
+`--free` the trials run the product's grasp for a free object, `sweep_grasp` (the straight arm curled
+tip first sweeps it into the curl: strategies/sweep.py); `--strategy octopus` runs the octopus grasp on
+free objects instead.
 
     .venv/bin/python benchmarks/grasp_success.py                 # the default 6 × 6 protocol
     .venv/bin/python benchmarks/grasp_success.py --random 200    # 200 trials from a fresh seed (printed)
-    .venv/bin/python benchmarks/grasp_success.py --random 200 --seed 1001 --free
+    .venv/bin/python benchmarks/grasp_success.py --random 200 --seed 1001 --free   # sweep_grasp
+    .venv/bin/python benchmarks/grasp_success.py --random 200 --free --strategy octopus
     .venv/bin/python benchmarks/grasp_success.py --objects cylinder:0.03 box:0.06 --positions 0.3,20
     .venv/bin/python benchmarks/grasp_success.py --fit --objects cylinder:0.05 --f1 4 7 10 13 16 \
         --positions 0.24,10 0.24,20 … --save-calibration calibration   # sweep F1⁰ → fit c0..c2
@@ -156,23 +160,28 @@ def store_f1_map(store_dir: str, area_path: Path) -> str:
     return source
 
 
-def parse_step_fields(items: list[str]) -> dict[str, Any]:
-    """'field=value' pairs → step fields, each checked against the octopus_grasp step (SystemExit if not)."""
+STRATEGIES = ("octopus", "sweep")
+"""--strategy: the step each trial runs (octopus_grasp, sweep_grasp)."""
+
+
+def parse_step_fields(items: list[str], strategy: str = "octopus") -> dict[str, Any]:
+    """'field=value' pairs → step fields, each checked against the strategy's step (SystemExit if not)."""
     from pydantic import ValidationError
 
-    from spirob_fleet.mission.spec import OctopusGraspStep
+    from spirob_fleet.mission.spec import OctopusGraspStep, SweepGraspStep
 
+    model = OctopusGraspStep if strategy == "octopus" else SweepGraspStep
     fields: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise SystemExit(f"--step {item!r}: give FIELD=VALUE")
-        if key not in OctopusGraspStep.model_fields or key in ("type", "device", "target"):
-            raise SystemExit(f"--step {key!r} is not an octopus_grasp field a trial can set")
+        if key not in model.model_fields or key in ("type", "device", "target"):
+            raise SystemExit(f"--step {key!r} is not a {strategy}_grasp field a trial can set")
         fields[key] = value
     try:
-        checked = OctopusGraspStep.model_validate({"device": DEVICE, "target": {"p_m": 0.3, "alpha_rad": 0.3},
-                                                   **fields})
+        checked = model.model_validate({"device": DEVICE, "target": {"p_m": 0.3, "alpha_rad": 0.3},
+                                        **fields})
     except ValidationError as exc:
         raise SystemExit(f"--step: {exc.errors()[0]['loc'][0]}: {exc.errors()[0]['msg']}") from None
     return {key: getattr(checked, key) for key in fields}
@@ -267,9 +276,11 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
     obj.update(name="target", position_m=[p * math.cos(alpha), p * math.sin(alpha), z])
     given = job.get("given_xy_m")  # the position the strategy is told (a camera's, with its error)
     target = {"object": "target"} if given is None else {"position_m": [given[0], given[1], z]}
-    # 40 s for each of the (at most 5) grasp attempts the step may make; a miss takes 11-18 s
-    step: dict[str, Any] = {"type": "octopus_grasp", "device": DEVICE, "target": target, "timeout_s": 200,
-                            "object_size_m": object_size_m(job["name"])}  # a camera gives it too
+    step: dict[str, Any] = {"type": "sweep_grasp", "device": DEVICE, "target": target, "timeout_s": 30}
+    if job.get("strategy", "octopus") == "octopus":
+        # 40 s for each of the (at most 5) grasp attempts the step may make; a miss takes 11-18 s
+        step.update(type="octopus_grasp", timeout_s=200, object_size_m=object_size_m(job["name"]))  # a camera
+        # gives the size too
     step.update(job.get("step", {}))
     spec = MissionSpec.model_validate(
         {
@@ -285,7 +296,7 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
             result = MissionEngine(spec, fleet, calibration=store.get).run()
     except Exception as exc:  # a trial that cannot start is a failed trial, with its reason
         return {**_key(job), "success": False, "reason": f"{type(exc).__name__}: {exc}", "wall_s": 0.0}
-    rec = result.records("octopus_grasp")[0]
+    rec = result.records(step["type"])[0]
     m = rec.measured
     ok = rec.status == "success" and bool(m.get("grasp_held"))
     reason = rec.message if rec.status == "success" else f"{rec.status}: {rec.message}"
@@ -308,6 +319,9 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
         "hold_drift_m",
         "hold_settle_s",
         "final_phase",
+        "sweep_reach_length_m",
+        "short_of_empty_m",
+        "hold_contact_fraction",
     )
     return {
         **_key(job),
@@ -346,12 +360,13 @@ def _key(job: dict[str, Any]) -> dict[str, Any]:
     return key
 
 
-def default_out(seed: int | None, free: bool) -> Path:
+def default_out(seed: int | None, free: bool, strategy: str = "octopus") -> Path:
     """The result file when --out is not given: the protocol's, or one per seed of random trials (so a
-    run of one seed never overwrites another's)."""
+    run of one seed never overwrites another's); a sweep_grasp run's name says so."""
+    kind = ("_free" if free else "") + ("_sweep" if strategy == "sweep" else "")
     if seed is None:
-        return RESULT
-    return RESULT.with_name(f"grasp_success_random{'_free' if free else ''}_{seed}.json")
+        return RESULT.with_name(f"grasp_success{kind}.json") if kind else RESULT
+    return RESULT.with_name(f"grasp_success_random{kind}_{seed}.json")
 
 
 def run_jobs(jobs: list[dict[str, Any]], workers: int, partial: Path | None = None) -> list[dict[str, Any]]:
@@ -399,6 +414,12 @@ def main(argv: list[str] | None = None) -> int:
         help="objects rest free on the table (default: held in place, as the paper's were handed "
         "by a person)",
     )
+    ap.add_argument(
+        "--strategy",
+        choices=STRATEGIES,
+        help="the grasp each trial runs: octopus (octopus_grasp) or sweep (sweep_grasp); default: octopus, "
+        "with --free sweep (the product's grasp of a free object)",
+    )
     ap.add_argument("--jobs", type=int, default=2, help="parallel trials (the machine has 2 cores)")
     ap.add_argument("--fit", action="store_true", help="sweep F1⁰ at each position and fit c0..c2")
     ap.add_argument("--f1", nargs="+", type=float, default=[6, 8, 10, 12, 14, 16], help="F1⁰ values of --fit")
@@ -444,7 +465,10 @@ def main(argv: list[str] | None = None) -> int:
         help="octopus_grasp step fields for every trial (e.g. wrap_speed_m_s=0.01 grasp_tension_n=20)",
     )
     args = ap.parse_args(argv)
-    step_fields = parse_step_fields(args.step)
+    args.strategy = args.strategy or ("sweep" if args.free else "octopus")
+    if args.strategy == "sweep" and (args.fit or args.coeffs or args.linear):
+        raise SystemExit("--fit, --coeffs and --linear set the octopus grasp's F1⁰: give --strategy octopus")
+    step_fields = parse_step_fields(args.step, args.strategy)
     t0 = time.perf_counter()
     ga, gr = _sibling("graspable_area"), _sibling("grasp_random")
     fixed = not args.free
@@ -470,13 +494,16 @@ def main(argv: list[str] | None = None) -> int:
                 + "\n  ".join(bad)
                 + ("\n(--outside-ok runs those outside the mapped area anyway)" if area is not None else "")
             )
-    args.out = args.out or default_out(args.seed if args.random is not None else None, args.free)
+    seed = args.seed if args.random is not None else None
+    args.out = args.out or default_out(seed, args.free, args.strategy)
     with tempfile.TemporaryDirectory(prefix="grasp_cal_") as store:
         # the map goes in first: the calibration's runs cover the F1⁰ the map can choose
         f1_rule = "linear: --coeffs" if args.coeffs else "linear: the device's c0..c2"
-        if not args.coeffs and not args.fit and not args.linear:
+        if args.strategy == "sweep":
+            f1_rule = "none: sweep_grasp holds no F1⁰"
+        elif not args.coeffs and not args.fit and not args.linear:
             f1_rule = "map: " + store_f1_map(store, args.area)
-        print(f"F1⁰ rule: {f1_rule}")
+        print(f"strategy: {args.strategy}_grasp; F1⁰ rule: {f1_rule}")
         cal = calibrate(store, args.margin)
         print(
             f"calibrated: threshold {cal['contact_current_a']:.3f} A at F1⁰ = "
@@ -487,7 +514,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         positions = [parse_position(p) for p in args.positions]
         objects = [(name, object_spec(name, not args.free)) for name in args.objects]
-        base: dict[str, Any] = {"store": store}
+        base: dict[str, Any] = {"store": store, "strategy": args.strategy}
         base["step"] = dict(step_fields)
         if args.coeffs:
             base["step"].update(zip(("c0", "c1", "c2"), args.coeffs, strict=True))
@@ -552,6 +579,7 @@ def main(argv: list[str] | None = None) -> int:
             "redraws_overlapping_arm": draw["redraws_overlapping_arm"],
         },
         "fixed_objects": not args.free,
+        "strategy": f"{args.strategy}_grasp",
         "f1_rule": f1_rule,
         "step_fields": step_fields,
         "calibration": cal,

@@ -40,6 +40,7 @@ def leaves() -> dict[str, LeafFactory]:
         octopus_calibrate,
         place_check,
         set_down,
+        sweep,
         whip,
         whip_grasp,
     )
@@ -50,6 +51,7 @@ def leaves() -> dict[str, LeafFactory]:
         "check_lifted": lift_check.CheckLiftedBehaviour,
         "check_placed": place_check.CheckPlacedBehaviour,
         "octopus_grasp": octopus.OctopusGraspBehaviour,
+        "sweep_grasp": sweep.SweepGraspBehaviour,
         "calibrate_contact": octopus_calibrate.CalibrateContactBehaviour,
         "whip_curl": whip.WhipCurlBehaviour,
         "whip_grasp": whip_grasp.WhipGraspBehaviour,

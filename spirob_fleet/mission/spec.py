@@ -246,6 +246,18 @@ class OctopusGraspStep(StepBase):
     )
 
 
+class SweepGraspStep(StepBase):
+    """An object resting free beside the 2-cable arm: the straight arm curled tip first at constant
+    speed sweeps it into the curl against its base (strategies/sweep.py); the calibrated empty grasp
+    tells a grasp from a sweep of nothing."""
+
+    type: Literal["sweep_grasp"] = "sweep_grasp"
+    device: DEVICE
+    target: Target
+    hold_cable: str | int = 0
+    reach_cable: str | int = 1
+
+
 class CalibrateContactStep(StepBase):
     """Reach repeatedly with nothing to touch; the contact threshold is margin × the largest current."""
 
@@ -449,6 +461,7 @@ Step = Annotated[
     | CheckLiftedStep
     | CheckPlacedStep
     | OctopusGraspStep
+    | SweepGraspStep
     | CalibrateContactStep
     | WhipCurlStep
     | WhipGraspStep

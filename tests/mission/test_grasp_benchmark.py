@@ -56,6 +56,15 @@ def test_each_seed_of_random_trials_has_its_own_result_file(bench) -> None:
     assert len(files) == 4
     assert gs.default_out(7, True).name == "grasp_success_random_free_7.json"
     assert gs.default_out(None, False).name == "grasp_success.json"
+    assert gs.default_out(7, True, "sweep").name == "grasp_success_random_free_sweep_7.json"
+
+
+def test_step_fields_are_checked_against_the_strategys_step(bench) -> None:
+    gs = bench[0]
+    assert gs.parse_step_fields(["reach_cable=right"], "sweep") == {"reach_cable": "right"}
+    with pytest.raises(SystemExit, match="not a sweep_grasp field"):
+        gs.parse_step_fields(["wrap_time_s=2"], "sweep")  # an octopus_grasp field
+    assert gs.parse_step_fields(["wrap_time_s=2"], "octopus") == {"wrap_time_s": 2.0}
 
 
 def test_a_contact_felt_before_the_scene_saw_a_touch_is_counted_as_in_thin_air(bench) -> None:

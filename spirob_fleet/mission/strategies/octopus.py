@@ -102,7 +102,8 @@ class OctopusGraspBehaviour(Behaviour):
         ctx.drive(self.device)
         self.hold, self.reach = rule.hold_and_reach(ctx, self.device, step.hold_cable, step.reach_cable)
         calibration = rule.device_calibration(ctx, self.device)
-        self.empty_grasp_m = _empty_grasp_length(calibration, step.grasp_tension_n or DEFAULT_GRASP_TENSION_N)
+        self.grasp_n = step.grasp_tension_n or DEFAULT_GRASP_TENSION_N
+        self.empty_grasp_m = rule.empty_grasp_length(calibration, self.grasp_n)
         self.threshold = rule.threshold(ctx, self.device, step.contact_current_a)
         self.coeffs = rule.coefficients(step, calibration)
         f1_map = rule.f1_map(step, calibration)
@@ -115,7 +116,6 @@ class OctopusGraspBehaviour(Behaviour):
             rule_from = f"map ({f1_map.source}; {f1_map.nearest_size_m(step.object_size_m) * 1000:g} mm)"
         self.pack_n = step.pack_tension_n or DEFAULT_PACK_TENSION_N
         self.speed = step.reach_speed_m_s or DEFAULT_REACH_SPEED_M_S
-        self.grasp_n = step.grasp_tension_n or DEFAULT_GRASP_TENSION_N
         self.max_reach = step.max_reach_length_m or DEFAULT_MAX_REACH_LENGTH_M
         self.scene = SceneWatch.open(ctx, self.device, step.target, position)
         self.measured.update(
@@ -398,10 +398,3 @@ class OctopusGraspBehaviour(Behaviour):
             self.measured[f"{self.phase.value}_s"] = ctx.now_s() - self.phase_started_s
         self.measured["final_phase"] = self.phase.value if self.phase else None
 
-
-def _empty_grasp_length(calibration: dict[str, Any], grasp_n: float) -> float | None:
-    """The calibrated empty grasp's reaching-cable length, if it was made at this grasp tension."""
-    length, tension = calibration.get("empty_grasp_length_m"), calibration.get("empty_grasp_tension_n")
-    if isinstance(length, int | float) and isinstance(tension, int | float) and abs(tension - grasp_n) < 1.0:
-        return float(length)
-    return None

@@ -74,6 +74,10 @@ class ThresholdMissing(ConfigError):
     """No contact-current threshold for a device: not in the step, the run's variables or its calibration."""
 
 
+class EmptyGraspMissing(ConfigError):
+    """No calibrated empty grasp for a device: the cables cannot tell a grasp of nothing."""
+
+
 @dataclass(frozen=True, slots=True)
 class Coefficients:
     """c0 (N), c1 (N/m), c2 (N/rad) of the F1⁰ rule, and where they came from."""
@@ -406,3 +410,11 @@ def hold_and_reach(ctx: Any, device: str, hold_cable: str | int, reach_cable: st
             hint="a 2-cable arm holds with one cable and reaches with the other",
         )
     return hold, reach
+
+
+def empty_grasp_length(calibration: dict[str, Any], grasp_n: float) -> float | None:
+    """The calibrated empty grasp's reaching-cable length, if it was made at this grasp tension."""
+    length, tension = calibration.get("empty_grasp_length_m"), calibration.get("empty_grasp_tension_n")
+    if isinstance(length, int | float) and isinstance(tension, int | float) and abs(tension - grasp_n) < 1.0:
+        return float(length)
+    return None
