@@ -26,23 +26,11 @@ from spirob_fleet.mission.strategies.octopus_rule import (
     fit_coefficients_to_sweep,
     fit_threshold_line,
 )
-from tests.mission.conftest import DEVICES, mission
+from tests.mission.conftest import DEVICES, LoggingFleet, mission
 
 ARM = "planar_arm"
 CUP_XY = (0.32 * math.cos(math.radians(20)), 0.32 * math.sin(math.radians(20)))  # a benchmark position
 GRASP = {"type": "octopus_grasp", "device": ARM, "contact_current_a": 0.35, "timeout_s": 40}
-
-
-class LoggingFleet(LocalFleet):
-    """The real local fleet, keeping every cable command it was sent (with the time)."""
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self.sent: list[tuple[float, dict[str, Any]]] = []
-
-    def set_cables(self, device: str, commands: list[dict[str, Any]]) -> None:
-        self.sent += [(self.now_s(), dict(c)) for c in commands]
-        super().set_cables(device, commands)
 
 
 def run(

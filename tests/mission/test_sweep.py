@@ -9,24 +9,11 @@ import pytest
 
 from spirob_fleet.mission.calibration import CalibrationStore
 from spirob_fleet.mission.engine import MissionEngine
-from spirob_fleet.mission.local import LocalFleet
 from spirob_fleet.mission.strategies.sweep import EMPTY_MARGIN_M, SWEEP_SPEED_M_S
-from tests.mission.conftest import DEVICES, mission
+from tests.mission.conftest import DEVICES, LoggingFleet, mission
 
 ARM = "planar_arm"
 SWEEP = {"type": "sweep_grasp", "device": ARM, "timeout_s": 30}
-
-
-class LoggingFleet(LocalFleet):
-    """The real local fleet, keeping every cable command it was sent (with the time)."""
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self.sent: list[tuple[float, dict[str, Any]]] = []
-
-    def set_cables(self, device: str, commands: list[dict[str, Any]]) -> None:
-        self.sent += [(self.now_s(), dict(c)) for c in commands]
-        super().set_cables(device, commands)
 
 
 def run(steps: list[dict], scene: list[dict] | None, store: CalibrationStore) -> tuple[Any, LoggingFleet]:
