@@ -129,7 +129,7 @@ class SweepGraspBehaviour(Behaviour):
         for name, c in (("hold", state.cables[self.hold]), ("reach", reach)):
             peaks[name] = max(peaks.get(name, 0.0), float(c.tension_n))
         in_phase_s = ctx.now_s() - self.phase_started_s
-        self.scene.sample(ctx, "holding" if self.phase is Phase.HOLDING else self.phase)
+        self.scene.sample(ctx, self.phase)  # its hold check samples the holding phase
         if self.phase is Phase.RELAX:
             if in_phase_s >= RELAX_S:
                 self._enter(ctx, Phase.SWEEPING)
