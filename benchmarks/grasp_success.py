@@ -276,11 +276,12 @@ def trial(job: dict[str, Any]) -> dict[str, Any]:
     obj.update(name="target", position_m=[p * math.cos(alpha), p * math.sin(alpha), z])
     given = job.get("given_xy_m")  # the position the strategy is told (a camera's, with its error)
     target = {"object": "target"} if given is None else {"position_m": [given[0], given[1], z]}
-    step: dict[str, Any] = {"type": "sweep_grasp", "device": DEVICE, "target": target, "timeout_s": 30}
     if job.get("strategy", "octopus") == "octopus":
         # 40 s for each of the (at most 5) grasp attempts the step may make; a miss takes 11-18 s
-        step.update(type="octopus_grasp", timeout_s=200, object_size_m=object_size_m(job["name"]))  # a camera
-        # gives the size too
+        step: dict[str, Any] = {"type": "octopus_grasp", "device": DEVICE, "target": target, "timeout_s": 200,
+                                "object_size_m": object_size_m(job["name"])}  # a camera gives it too
+    else:
+        step = {"type": "sweep_grasp", "device": DEVICE, "target": target, "timeout_s": 30}
     step.update(job.get("step", {}))
     spec = MissionSpec.model_validate(
         {
