@@ -6,6 +6,8 @@
 #   spirob-fleet mission run missions/calibrate_contact.yaml --local
 #   spirob-fleet mission run missions/sweep_grasp.yaml --local
 name: sweep_grasp
+# The box: pine at 500 kg/m³ (benchmarks/grasp_success.py DENSITY_KG_M3, USDA Wood Handbook) → 180 g;
+# its friction 0.3 is the table's (scenes.TABLE_FRICTION: MuJoCo takes the larger of the two geoms').
 description: planar_arm sweeps a free 60 mm box (pine, 180 g) resting beside it into its curl
 scene:
   planar_arm:

@@ -67,6 +67,12 @@ def test_step_fields_are_checked_against_the_strategys_step(bench) -> None:
     assert gs.parse_step_fields(["wrap_time_s=2"], "octopus") == {"wrap_time_s": 2.0}
 
 
+def test_the_octopus_grasps_f1_options_are_refused_for_the_sweep_before_any_run(bench) -> None:
+    for extra in (["--fit"], ["--linear"], ["--coeffs", "5", "0", "0"]):
+        with pytest.raises(SystemExit, match="give --strategy octopus"):
+            bench[0].main(["--free", *extra])
+
+
 def test_a_contact_felt_before_the_scene_saw_a_touch_is_counted_as_in_thin_air(bench) -> None:
     """The benchmark names the grasps that began with a touch in thin air (the map's 20 N near the base
     did, with a calibration between its F1⁰): felt more than half a tick before the first touch, or
